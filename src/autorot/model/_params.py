@@ -1,0 +1,143 @@
+"""Model options and the flat parameter vector shared by the numpy, numba and CasADi evaluations."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+
+from ..vehicle import Vehicle, load_vehicle
+
+__all__ = ["ModelOptions", "ModelParams", "Param", "TORQUE_OPTIONS"]
+
+TORQUE_OPTIONS: dict[str, int] = {"exact": 0, "paper": 1, "energy": 2}
+
+
+class Param(IntEnum):
+    """Indices of the flat parameter vector (SI units, radians)."""
+
+    MASS = 0
+    GRAVITY = 1
+    RHO = 2
+    RADIUS = 3
+    SIGMA = 4
+    LIFT_SLOPE = 5
+    PROFILE_DRAG = 6
+    TWIST = 7
+    TIP_LOSS = 8
+    KAPPA = 9
+    LOCK = 10
+    FLAT_PLATE = 11
+    DISC_AREA = 12
+    ROTOR_INERTIA = 13
+    IYY = 14
+    HUB_HEIGHT = 15  # h_R, hub above the CG
+    HUB_AFT = 16  # l_R, hub aft of the CG
+    Z0 = 17  # hub height above ground with the wheels on the ground
+    SHAFT_TILT = 18
+    HT_AREA = 19
+    HT_SLOPE = 20
+    HT_ARM = 21
+    HINGE_OFFSET = 22
+    N_BLADES = 23
+    BLADE_MOMENT = 24  # S_b
+    GROUND_EFFECT = 25  # 1.0 on, 0.0 off
+    PITCH_DAMPING = 26  # 1.0 on, 0.0 off
+    BLEND_WIDTH = 27  # vortex-ring blend half-width on the ellipse metric; 0 = hard switch
+    TORQUE = 28  # TORQUE_OPTIONS code
+    OMEGA0 = 29
+
+
+N_PARAMS = len(Param)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelOptions:
+    """Modelling choices that the spec leaves open (spec model.md sec. 2-3).
+
+    Parameters
+    ----------
+    torque : {"exact", "paper", "energy"}
+        Rotor torque form (eq 17): ``"exact"`` hub-plane blade-element torque (default, physically
+        consistent), ``"paper"`` the literal paper formula, ``"energy"`` the same with the earth descent rate.
+    vrs_blend : bool
+        Blend momentum theory and Johnson's vortex-ring fit across the ellipse boundary (default on) so that
+        the dynamics are continuous; off gives the hard switch of eq 10.
+    blend_width : float
+        Half-width of the tanh blend on the ellipse metric (2 vc + 3)^2 + vx^2 (dimensionless).
+    pitch_damping : bool
+        Add the aerodynamic flap lag (16/gamma)(q/Omega)/(1 - mu^2/2) to beta_1c (not in the paper; default on).
+    ground_effect : bool
+        Apply the ground-effect factor f_G of eq 12.
+    """
+
+    torque: Literal["exact", "paper", "energy"] = "exact"
+    vrs_blend: bool = True
+    blend_width: float = 0.05
+    pitch_damping: bool = True
+    ground_effect: bool = True
+
+    def __post_init__(self) -> None:
+        if self.torque not in TORQUE_OPTIONS:
+            raise ValueError(f"torque = {self.torque!r}: expected one of {sorted(TORQUE_OPTIONS)}")
+        if not (math.isfinite(self.blend_width) and 0.0 < self.blend_width <= 0.5):
+            raise ValueError(f"blend_width = {self.blend_width}: must be in (0, 0.5]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelParams:
+    """A vehicle together with the model options: everything the 3-DOF right-hand side needs."""
+
+    vehicle: Vehicle = field(default_factory=load_vehicle)
+    options: ModelOptions = field(default_factory=ModelOptions)
+
+    @cached_property
+    def vector(self) -> np.ndarray:
+        """The flat float64 parameter vector indexed by :class:`Param` (read-only)."""
+        v, o = self.vehicle, self.options
+        p = np.empty(N_PARAMS)
+        p[Param.MASS] = v.mass
+        p[Param.GRAVITY] = v.gravity
+        p[Param.RHO] = v.air_density
+        p[Param.RADIUS] = v.rotor_radius
+        p[Param.SIGMA] = v.solidity
+        p[Param.LIFT_SLOPE] = v.lift_slope
+        p[Param.PROFILE_DRAG] = v.profile_drag
+        p[Param.TWIST] = v.blade_twist
+        p[Param.TIP_LOSS] = v.tip_loss
+        p[Param.KAPPA] = v.induced_power_factor
+        p[Param.LOCK] = v.lock_number
+        p[Param.FLAT_PLATE] = v.flat_plate_area
+        p[Param.DISC_AREA] = v.disc_area
+        p[Param.ROTOR_INERTIA] = v.rotor_inertia
+        p[Param.IYY] = v.inertia_yy
+        p[Param.HUB_HEIGHT] = v.hub_height_above_cg
+        p[Param.HUB_AFT] = v.hub_aft_of_cg
+        p[Param.Z0] = v.hub_height_on_ground
+        p[Param.SHAFT_TILT] = v.shaft_tilt
+        p[Param.HT_AREA] = v.htail_area
+        p[Param.HT_SLOPE] = v.htail_lift_slope
+        p[Param.HT_ARM] = v.htail_arm
+        p[Param.HINGE_OFFSET] = v.hinge_offset
+        p[Param.N_BLADES] = v.n_blades
+        p[Param.BLADE_MOMENT] = v.blade_first_moment
+        p[Param.GROUND_EFFECT] = 1.0 if o.ground_effect else 0.0
+        p[Param.PITCH_DAMPING] = 1.0 if o.pitch_damping else 0.0
+        p[Param.BLEND_WIDTH] = o.blend_width if o.vrs_blend else 0.0
+        p[Param.TORQUE] = TORQUE_OPTIONS[o.torque]
+        p[Param.OMEGA0] = v.rotor_speed_nominal
+        p.setflags(write=False)
+        return p
+
+    @cached_property
+    def digest(self) -> str:
+        """A stable sha256 of the parameter vector (goes into files that depend on the model)."""
+        return hashlib.sha256(np.ascontiguousarray(self.vector).tobytes()).hexdigest()
+
+    def __hash__(self) -> int:
+        return hash(self.digest)

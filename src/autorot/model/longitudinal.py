@@ -1,0 +1,355 @@
+"""Longitudinal 3-DOF autorotation dynamics (spec model.md sec. 2, paper eq 8) and the normalisation (eq 18).
+
+State ``x = (z, v_x, v_z, theta, q, Omega)`` (m, m/s, m/s, rad, rad/s, rad/s; z down, v_z > 0 descending),
+control ``u = (theta0, theta1s)`` (rad; collective at 0.75 R and longitudinal cyclic, theta1s < 0 forward).
+
+:func:`rhs` is the batched right-hand side used by everything numerical. It solves the implicit coupling of
+induced velocity and thrust per state with a bracketed Illinois iteration inside a numba kernel, then evaluates
+the shared equations of :mod:`autorot.model.rotor` and :func:`derivatives_given_inflow`. The same shared
+functions, called with CasADi symbols and the induced velocity as an algebraic variable, give the direct method
+its model, so the equations exist once.
+
+Examples
+--------
+>>> import numpy as np
+>>> from autorot.model import ModelParams, rhs, State
+>>> params = ModelParams()
+>>> x = np.array([[-55.0, 20.0, 0.0, np.radians(-3.7), 0.0, params.vehicle.rotor_speed_nominal]])
+>>> xdot = rhs(x, np.radians([[5.0, -2.0]]), params)
+>>> xdot.shape, bool(xdot[0, State.OMEGA] < 0)  # engine off: the rotor slows down
+((1, 6), True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+
+from ._params import ModelParams, Param
+from .rotor import (
+    coning,
+    ground_effect_factor,
+    h_force_induced,
+    h_force_profile,
+    inflow_residual,
+    longitudinal_flapping,
+    thrust_coefficient,
+    torque_coefficient,
+)
+
+__all__ = [
+    "Control",
+    "Loads",
+    "State",
+    "control_scale",
+    "derivatives_given_inflow",
+    "denormalize_control",
+    "denormalize_state",
+    "induced_velocity",
+    "loads",
+    "normalize_control",
+    "normalize_state",
+    "normalized_rhs",
+    "rhs",
+    "state_scale",
+]
+
+
+class State(IntEnum):
+    """Indices of the 3-DOF state vector."""
+
+    Z = 0  # m, down positive (z = -height)
+    VX = 1  # m/s, forward
+    VZ = 2  # m/s, down positive (descent rate)
+    THETA = 3  # rad, nose-up positive
+    Q = 4  # rad/s, pitch rate
+    OMEGA = 5  # rad/s, rotor speed
+
+
+class Control(IntEnum):
+    """Indices of the control vector."""
+
+    COLLECTIVE = 0  # rad, theta0 at 0.75 R
+    CYCLIC = 1  # rad, theta1s (negative = forward stick)
+
+
+N_STATE = len(State)
+N_CONTROL = len(Control)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Shared equations (numpy arrays, numba scalars, CasADi symbols)
+# ---------------------------------------------------------------------------------------------------------
+@register_jitable
+def hub_plane_velocities(vx, vz, theta, p):
+    """(u, w): velocities along and normal to the hub plane, w down positive (eq 11, shaft tilt included)."""
+    ts = theta - p[Param.SHAFT_TILT]
+    return vx * np.cos(ts) - vz * np.sin(ts), vx * np.sin(ts) + vz * np.cos(ts)
+
+
+@register_jitable
+def induced_velocity_inputs(z, vx, vz, theta, omega, p):
+    """(u, w, Omega R, kappa f_G): what the inflow solve needs from the state."""
+    u, w = hub_plane_velocities(vx, vz, theta, p)
+    return u, w, omega * p[Param.RADIUS], p[Param.KAPPA] * ground_effect_factor(z, p)
+
+
+@register_jitable
+def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p):
+    """All loads of eq 8 given the ideal induced velocity ``nu_m`` (m/s).
+
+    Returns ``(T, H, Q, M_Y, D_F, L_H, alpha_F, c_t, c_h, c_q, beta0, beta1c, lam, mu, nu)``: thrust, H-force (N,
+    rearward positive), rotor torque (N m, positive absorbing), hub moment (N m, nose-up positive), fuselage drag
+    (N), tail lift (N), fuselage angle of attack (rad), coefficients, flapping (rad), inflow ratio, advance ratio,
+    actual induced velocity (m/s).
+    """
+    u, w, omega_r, kappa_fg = induced_velocity_inputs(z, vx, vz, theta, omega, p)
+    mu = u / omega_r
+    nu = kappa_fg * nu_m  # eq 9: kappa applied once, inside nu
+    lam = (nu - w) / omega_r  # eq 16
+    c_t = thrust_coefficient(theta0, theta1s, mu, lam, p)
+    beta0 = coning(theta0, theta1s, mu, lam, omega, p)
+    beta1c = longitudinal_flapping(theta0, theta1s, mu, lam, q, omega, p)
+    c_hi = h_force_induced(theta0, theta1s, mu, lam, beta0, beta1c, p)
+    c_h = h_force_profile(mu, p) + c_hi
+    speed = np.sqrt(vx * vx + vz * vz)
+    c_q = torque_coefficient(c_t, c_hi, mu, lam, nu, w, vz, speed, omega_r, p)
+    rho_a_vt2 = p[Param.RHO] * p[Param.DISC_AREA] * omega_r * omega_r
+    thrust = rho_a_vt2 * c_t
+    h_force = rho_a_vt2 * c_h
+    torque = rho_a_vt2 * p[Param.RADIUS] * c_q
+    # articulated-rotor hub moment from the hinge offset (Padfield's centre-spring form), nose-up positive
+    hub_moment = -0.5 * p[Param.HINGE_OFFSET] * p[Param.N_BLADES] * omega * omega * p[Param.BLADE_MOMENT] * beta1c
+    drag = 0.5 * p[Param.RHO] * p[Param.FLAT_PLATE] * speed * speed
+    ub = vx * np.cos(theta) - vz * np.sin(theta)
+    wb = vx * np.sin(theta) + vz * np.cos(theta)
+    alpha_f = np.arctan2(wb, ub)
+    tail_lift = 0.5 * p[Param.RHO] * speed * speed * p[Param.HT_AREA] * p[Param.HT_SLOPE] * alpha_f
+    return thrust, h_force, torque, hub_moment, drag, tail_lift, alpha_f, c_t, c_h, c_q, beta0, beta1c, lam, mu, nu
+
+
+@register_jitable
+def derivatives_given_inflow(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p):
+    """Eq 8: the six state derivatives given the ideal induced velocity ``nu_m`` (the inflow residual = 0)."""
+    ld = rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p)
+    thrust, h_force, torque, hub_moment, tail_lift, alpha_f = ld[0], ld[1], ld[2], ld[3], ld[5], ld[6]
+    m = p[Param.MASS]
+    ts = theta - p[Param.SHAFT_TILT]
+    speed = np.sqrt(vx * vx + vz * vz)
+    # D_F opposes the velocity: D cos(gamma_v) = 0.5 rho f V v_x, D sin(gamma_v) = 0.5 rho f V v_z
+    half_rho_f_v = 0.5 * p[Param.RHO] * p[Param.FLAT_PLATE] * speed
+    vx_dot = -(thrust * np.sin(ts) + h_force * np.cos(ts) + half_rho_f_v * vx) / m
+    vz_dot = -(thrust * np.cos(ts) - h_force * np.sin(ts) + half_rho_f_v * vz) / m + p[Param.GRAVITY]
+    tilt = p[Param.SHAFT_TILT]
+    arm_t = p[Param.HUB_AFT] * np.cos(tilt) + p[Param.HUB_HEIGHT] * np.sin(tilt)
+    arm_h = p[Param.HUB_HEIGHT] * np.cos(tilt) - p[Param.HUB_AFT] * np.sin(tilt)
+    q_dot = (hub_moment - thrust * arm_t + h_force * arm_h - tail_lift * np.cos(alpha_f) * p[Param.HT_ARM]) / p[
+        Param.IYY
+    ]
+    omega_dot = -torque / p[Param.ROTOR_INERTIA]
+    return vz, vx_dot, vz_dot, q, q_dot, omega_dot
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Numeric kernels
+# ---------------------------------------------------------------------------------------------------------
+MAX_INFLOW_ITERATIONS = 100
+INFLOW_TOL = 1e-12  # m/s, bracket width at which the Illinois iteration stops
+
+
+@numba.njit(cache=True)
+def _residual(nu_m, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    return inflow_residual(nu_m, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+
+
+@numba.njit(cache=True)
+def _solve_ideal_inflow(u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """Root of the inflow residual by the Illinois method on a bracket that provably contains it.
+
+    The residual tends to +inf (-inf) for nu_m -> +inf (-inf) since the blended model velocity stays bounded
+    by ~2|w| + kappa c_1 Omega R; the initial bracket exceeds that bound and is widened if ever needed. Returns
+    (nu_m, iterations); iterations > MAX_INFLOW_ITERATIONS flags non-convergence (never seen in the state box).
+    """
+    half = 3.0 * abs(w) + 2.0 * abs(u) + 0.2 * omega_r + 1.0
+    a, b = -half, half
+    fa = _residual(a, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    fb = _residual(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    widen = 0
+    while fa * fb > 0.0 and widen < 20:
+        a, b = 2.0 * a, 2.0 * b
+        fa = _residual(a, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        fb = _residual(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        widen += 1
+    if fa * fb > 0.0:
+        return np.nan, MAX_INFLOW_ITERATIONS + 1
+    if fa == 0.0:
+        return a, 0
+    # Illinois: regula falsi that halves the stale end's value, superlinear and always bracketed
+    side = 0
+    for it in range(MAX_INFLOW_ITERATIONS):
+        c = (a * fb - b * fa) / (fb - fa)
+        fc = _residual(c, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        if fc == 0.0 or abs(b - a) <= INFLOW_TOL * (1.0 + abs(c)):
+            return c, it + 1
+        if fc * fb > 0.0:
+            b, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
+    return 0.5 * (a + b), MAX_INFLOW_ITERATIONS + 1
+
+
+@numba.njit(cache=True)
+def _solve_batch(x, u, p, nu_out, it_out):
+    for i in range(x.shape[0]):
+        uu, ww, omega_r, kappa_fg = induced_velocity_inputs(
+            x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 5], p
+        )
+        nu_out[i], it_out[i] = _solve_ideal_inflow(uu, ww, u[i, 0], u[i, 1], omega_r, kappa_fg, p)
+
+
+@numba.njit(cache=True)
+def _rhs_batch(x, u, p, out):
+    bad = 0
+    for i in range(x.shape[0]):
+        z, vx, vz, th, q, om = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
+        uu, ww, omega_r, kappa_fg = induced_velocity_inputs(z, vx, vz, th, om, p)
+        nu_m, it = _solve_ideal_inflow(uu, ww, u[i, 0], u[i, 1], omega_r, kappa_fg, p)
+        if it > MAX_INFLOW_ITERATIONS:
+            bad += 1
+        d = derivatives_given_inflow(z, vx, vz, th, q, om, u[i, 0], u[i, 1], nu_m, p)
+        for k in range(6):
+            out[i, k] = d[k]
+    return bad
+
+
+def _as_batch(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    x = np.asarray(x, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64)
+    if x.shape[-1] != N_STATE or u.shape[-1] != N_CONTROL:
+        raise ValueError(f"state must end in axis {N_STATE} and control in {N_CONTROL}; got {x.shape}, {u.shape}")
+    shape = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+    xb = np.ascontiguousarray(np.broadcast_to(x, (*shape, N_STATE)).reshape(-1, N_STATE))
+    ub = np.ascontiguousarray(np.broadcast_to(u, (*shape, N_CONTROL)).reshape(-1, N_CONTROL))
+    if np.any(xb[:, State.OMEGA] <= 0.0):
+        raise ValueError("rotor speed Omega must be positive")
+    return xb, ub, shape
+
+
+def rhs(x: np.ndarray, u: np.ndarray, params: ModelParams) -> np.ndarray:
+    """State derivative dx/dt of eq 8 for a batch (leading axes broadcast between ``x`` and ``u``).
+
+    Parameters
+    ----------
+    x : array (..., 6)
+        States (z m, v_x m/s, v_z m/s, theta rad, q rad/s, Omega rad/s).
+    u : array (..., 2)
+        Controls (theta0 rad at 0.75 R, theta1s rad).
+    params : ModelParams
+
+    Returns
+    -------
+    array (..., 6), in SI units per second.
+    """
+    xb, ub, shape = _as_batch(x, u)
+    out = np.empty_like(xb)
+    bad = _rhs_batch(xb, ub, params.vector, out)
+    if bad:
+        raise FloatingPointError(f"inflow solve failed to converge for {bad} state(s)")
+    return out.reshape(*shape, N_STATE)
+
+
+def induced_velocity(x: np.ndarray, u: np.ndarray, params: ModelParams) -> np.ndarray:
+    """Ideal induced velocity nu_m (m/s) solving the inflow residual; the actual one is kappa f_G nu_m."""
+    xb, ub, shape = _as_batch(x, u)
+    nu = np.empty(xb.shape[0])
+    it = np.empty(xb.shape[0], dtype=np.int64)
+    _solve_batch(xb, ub, params.vector, nu, it)
+    if np.any(it > MAX_INFLOW_ITERATIONS):
+        raise FloatingPointError("inflow solve failed to converge")
+    return nu.reshape(shape)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Loads:
+    """Rotor and airframe loads at a batch of states (SI units; angles in rad)."""
+
+    thrust: np.ndarray
+    h_force: np.ndarray
+    torque: np.ndarray
+    hub_moment: np.ndarray
+    drag: np.ndarray
+    tail_lift: np.ndarray
+    alpha_f: np.ndarray
+    c_t: np.ndarray
+    c_h: np.ndarray
+    c_q: np.ndarray
+    beta0: np.ndarray
+    beta1c: np.ndarray
+    inflow_ratio: np.ndarray
+    advance_ratio: np.ndarray
+    induced_velocity: np.ndarray
+
+
+def loads(x: np.ndarray, u: np.ndarray, params: ModelParams) -> Loads:
+    """All loads of eq 8 at a batch of states (vectorised numpy evaluation of the shared equations)."""
+    nu_m = induced_velocity(x, u, params)
+    xb, ub, shape = _as_batch(x, u)
+    cols = [xb[:, k] for k in range(N_STATE)] + [ub[:, 0], ub[:, 1]]
+    values = rotor_and_airframe_loads(*cols, nu_m.reshape(-1), params.vector)
+    names = [
+        "thrust", "h_force", "torque", "hub_moment", "drag", "tail_lift", "alpha_f", "c_t", "c_h", "c_q",
+        "beta0", "beta1c", "inflow_ratio", "advance_ratio", "induced_velocity",
+    ]  # fmt: skip
+    return Loads(**{n: np.broadcast_to(v, xb.shape[:1]).reshape(shape) for n, v in zip(names, values, strict=True)})
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Normalisation (eq 18): x1 = z/(10R), x2 = 100 v_x/(Omega0 R), x3 = 100 v_z/(Omega0 R), x4 = 10 theta,
+# x5 = 1000 q/Omega0, x6 = Omega/Omega0; u1 = 10 theta0, u2 = 10 theta1s. Time stays in seconds.
+# ---------------------------------------------------------------------------------------------------------
+def state_scale(params: ModelParams) -> np.ndarray:
+    """Factors s with x_normalised = s * x (eq 18)."""
+    v = params.vehicle
+    vt = v.tip_speed_nominal
+    return np.array(
+        [1.0 / (10.0 * v.rotor_radius), 100.0 / vt, 100.0 / vt, 10.0, 1000.0 / v.rotor_speed_nominal,
+         1.0 / v.rotor_speed_nominal]
+    )  # fmt: skip
+
+
+def control_scale(params: ModelParams) -> np.ndarray:
+    """Factors with u_normalised = s * u (eq 18)."""
+    del params
+    return np.array([10.0, 10.0])
+
+
+def normalize_state(x: np.ndarray, params: ModelParams) -> np.ndarray:
+    return np.asarray(x, dtype=float) * state_scale(params)
+
+
+def denormalize_state(xn: np.ndarray, params: ModelParams) -> np.ndarray:
+    return np.asarray(xn, dtype=float) / state_scale(params)
+
+
+def normalize_control(u: np.ndarray, params: ModelParams) -> np.ndarray:
+    return np.asarray(u, dtype=float) * control_scale(params)
+
+
+def denormalize_control(un: np.ndarray, params: ModelParams) -> np.ndarray:
+    return np.asarray(un, dtype=float) / control_scale(params)
+
+
+def normalized_rhs(xn: np.ndarray, un: np.ndarray, params: ModelParams) -> np.ndarray:
+    """d x_normalised / dt (per second) of the normalised state, for the dynamic programming."""
+    s = state_scale(params)
+    return rhs(np.asarray(xn) / s, denormalize_control(un, params), params) * s
