@@ -30,12 +30,12 @@ import numpy as np
 from numba.extending import register_jitable
 
 from ._params import ModelParams, Param
+from ._inflow import MAX_ITERATIONS, solve_hover_inflow
 from .rotor import (
     coning,
     ground_effect_factor,
     h_force_induced,
     h_force_profile,
-    inflow_residual,
     longitudinal_flapping,
     thrust_coefficient,
     torque_coefficient,
@@ -157,64 +157,18 @@ def derivatives_given_inflow(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
 # ---------------------------------------------------------------------------------------------------------
 # Numeric kernels
 # ---------------------------------------------------------------------------------------------------------
-MAX_INFLOW_ITERATIONS = 100
-INFLOW_TOL = 1e-12  # m/s, bracket width at which the Illinois iteration stops
-
-
 @numba.njit(cache=True)
-def _residual(nu_m, u, w, theta0, theta1s, omega_r, kappa_fg, p):
-    return inflow_residual(nu_m, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-
-
-@numba.njit(cache=True)
-def _solve_ideal_inflow(u, w, theta0, theta1s, omega_r, kappa_fg, p):
-    """Root of the inflow residual by the Illinois method on a bracket that provably contains it.
-
-    The residual tends to +inf (-inf) for nu_m -> +inf (-inf) since the blended model velocity stays bounded
-    by ~2|w| + kappa c_1 Omega R; the initial bracket exceeds that bound and is widened if ever needed. Returns
-    (nu_m, iterations); iterations > MAX_INFLOW_ITERATIONS flags non-convergence (never seen in the state box).
-    """
-    half = 3.0 * abs(w) + 2.0 * abs(u) + 0.2 * omega_r + 1.0
-    a, b = -half, half
-    fa = _residual(a, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-    fb = _residual(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-    widen = 0
-    while fa * fb > 0.0 and widen < 20:
-        a, b = 2.0 * a, 2.0 * b
-        fa = _residual(a, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-        fb = _residual(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-        widen += 1
-    if fa * fb > 0.0:
-        return np.nan, MAX_INFLOW_ITERATIONS + 1
-    if fa == 0.0:
-        return a, 0
-    # Illinois: regula falsi that halves the stale end's value, superlinear and always bracketed
-    side = 0
-    for it in range(MAX_INFLOW_ITERATIONS):
-        c = (a * fb - b * fa) / (fb - fa)
-        fc = _residual(c, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-        if fc == 0.0 or abs(b - a) <= INFLOW_TOL * (1.0 + abs(c)):
-            return c, it + 1
-        if fc * fb > 0.0:
-            b, fb = c, fc
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        else:
-            a, fa = c, fc
-            if side == 1:
-                fb *= 0.5
-            side = 1
-    return 0.5 * (a + b), MAX_INFLOW_ITERATIONS + 1
+def ideal_induced_velocity(z, vx, vz, theta, omega, theta0, theta1s, p):
+    """nu_m = nu_h f_I (m/s) from the coupled inflow solve; returns (nu_m, iterations)."""
+    uu, ww, omega_r, kappa_fg = induced_velocity_inputs(z, vx, vz, theta, omega, p)
+    tau, f_i, it = solve_hover_inflow(uu, ww, theta0, theta1s, omega_r, kappa_fg, p)
+    return tau * f_i, it
 
 
 @numba.njit(cache=True)
 def _solve_batch(x, u, p, nu_out, it_out):
     for i in range(x.shape[0]):
-        uu, ww, omega_r, kappa_fg = induced_velocity_inputs(
-            x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 5], p
-        )
-        nu_out[i], it_out[i] = _solve_ideal_inflow(uu, ww, u[i, 0], u[i, 1], omega_r, kappa_fg, p)
+        nu_out[i], it_out[i] = ideal_induced_velocity(x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 5], u[i, 0], u[i, 1], p)
 
 
 @numba.njit(cache=True)
@@ -222,9 +176,8 @@ def _rhs_batch(x, u, p, out):
     bad = 0
     for i in range(x.shape[0]):
         z, vx, vz, th, q, om = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
-        uu, ww, omega_r, kappa_fg = induced_velocity_inputs(z, vx, vz, th, om, p)
-        nu_m, it = _solve_ideal_inflow(uu, ww, u[i, 0], u[i, 1], omega_r, kappa_fg, p)
-        if it > MAX_INFLOW_ITERATIONS:
+        nu_m, it = ideal_induced_velocity(z, vx, vz, th, om, u[i, 0], u[i, 1], p)
+        if it > MAX_ITERATIONS:
             bad += 1
         d = derivatives_given_inflow(z, vx, vz, th, q, om, u[i, 0], u[i, 1], nu_m, p)
         for k in range(6):
@@ -274,7 +227,7 @@ def induced_velocity(x: np.ndarray, u: np.ndarray, params: ModelParams) -> np.nd
     nu = np.empty(xb.shape[0])
     it = np.empty(xb.shape[0], dtype=np.int64)
     _solve_batch(xb, ub, params.vector, nu, it)
-    if np.any(it > MAX_INFLOW_ITERATIONS):
+    if np.any(it > MAX_ITERATIONS):
         raise FloatingPointError("inflow solve failed to converge")
     return nu.reshape(shape)
 

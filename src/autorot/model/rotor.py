@@ -21,18 +21,18 @@ from numba.extending import register_jitable
 from ._params import Param
 
 __all__ = [
+    "blended_inflow_ratio",
     "coning",
     "ground_effect_factor",
     "h_force_induced",
     "h_force_profile",
-    "hover_inflow_squared",
-    "inflow_residual",
     "longitudinal_flapping",
-    "momentum_induced_velocity",
+    "momentum_residual",
+    "momentum_weight",
+    "thrust_balance_residual",
     "thrust_coefficient",
     "torque_coefficient",
-    "vrs_blend_weight",
-    "vrs_induced_velocity",
+    "vrs_inflow_ratio",
     "vrs_metric",
 ]
 
@@ -131,62 +131,56 @@ def ground_effect_factor(z, p):
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Induced velocity (eqs 9-10). Written in dimensional form with tau = signed nu_h, tau|tau| = (Omega R)^2 C_T/2,
-# so that negative thrust gives upward induced velocity (the negative-thrust momentum root is excluded).
-# With f = nu_m/tau and vc = -w/tau, vx = u/|tau| the momentum relation f = 1/sqrt(vx^2 + (vc + f)^2) becomes
-# nu_m = tau|tau| / sqrt(u^2 + (nu_m - w)^2), and Johnson's fit nu_m = tau f_VRS(vc, vx) becomes the expression
-# in vrs_induced_velocity. The floor on tau^2 only keeps the formulas finite at zero thrust, where the blend
-# weight of the VRS branch is exactly zero.
+# Induced velocity (eqs 9-10), in the variables of the spec: vc = -w/nu_h (climb positive), vx = u/nu_h and
+# f_I = nu_ideal/nu_h. The thrust enters through tau = signed nu_h, tau|tau| = (Omega R)^2 C_T/2, so that negative
+# thrust gives upward induced velocity (the mirrored flow: vc = -w/tau), which excludes the spurious
+# negative-thrust momentum root.
 # ---------------------------------------------------------------------------------------------------------
-TAU2_FLOOR = 1e-10  # m^2/s^2
+@register_jitable
+def vrs_inflow_ratio(vc, vx):
+    """Johnson's empirical vortex-ring fit f_I = vc (0.373 vc^2 + 0.598 vx^2 - 1.991) (eq 10)."""
+    return vc * (VRS_K3 * vc * vc + VRS_KX * vx * vx + VRS_K1)
 
 
 @register_jitable
-def hover_inflow_squared(c_t, omega_r):
-    """nu_h^2 = (Omega R)^2 |C_T| / 2, floored at TAU2_FLOOR (m^2/s^2)."""
-    return np.maximum(0.5 * omega_r * omega_r * abs(c_t), TAU2_FLOOR)
+def vrs_metric(vc, vx):
+    """Ellipse metric (2 vc + 3)^2 + vx^2: below 1 inside the vortex-ring region (eq 10)."""
+    return (2.0 * vc + 3.0) ** 2 + vx * vx
 
 
 @register_jitable
-def momentum_induced_velocity(nu_m, u, w, c_t, omega_r):
-    """Momentum-theory ideal induced velocity given the flow: tau|tau| / sqrt(u^2 + (nu_m - w)^2) (m/s)."""
-    return 0.5 * omega_r * omega_r * c_t / np.sqrt(u * u + (nu_m - w) ** 2 + TAU2_FLOOR)
+def momentum_residual(f, vc, vx):
+    """f sqrt(vx^2 + (vc + f)^2) - 1: zero on momentum theory (eq 10, the square root of the quartic)."""
+    return f * np.sqrt(vx * vx + (vc + f) ** 2) - 1.0
 
 
 @register_jitable
-def vrs_induced_velocity(u, w, tau2):
-    """Johnson's vortex-ring fit in dimensional form: tau f_VRS(-w/tau, u/|tau|) (m/s); independent of sign(tau)."""
-    return -w * (VRS_K3 * w * w / tau2 + VRS_KX * u * u / tau2 + VRS_K1)
+def momentum_weight(metric, blend_width):
+    """Weight of momentum theory against the VRS fit.
 
-
-@register_jitable
-def vrs_metric(u, w, tau, tau2):
-    """Ellipse metric (2 vc + 3)^2 + vx^2 with vc = -w/tau, vx = u/|tau|: < 1 inside the vortex-ring region."""
-    return ((3.0 * tau - 2.0 * w) ** 2 + u * u) / tau2
-
-
-@register_jitable
-def vrs_blend_weight(metric, blend_width):
-    """Weight of momentum theory: 1/2 (1 + tanh((E - 1)/width)); a hard switch at E = 1 when width == 0."""
+    A C^1 smoothstep that is exactly 0 on and inside the ellipse (metric <= 1) and exactly 1 for
+    metric >= 1 + 2 blend_width, so the blend lies wholly outside the vortex-ring region, where the selected
+    momentum root exists and is continuous, and the fit is used unchanged inside it. ``blend_width == 0`` is
+    the hard switch of eq 10.
+    """
     if blend_width > 0.0:
-        return 0.5 * (1.0 + np.tanh((metric - 1.0) / blend_width))
+        t = np.minimum(np.maximum((metric - 1.0) / (2.0 * blend_width), 0.0), 1.0)
+        return t * t * (3.0 - 2.0 * t)
     return 1.0 * (metric >= 1.0)
 
 
 @register_jitable
-def inflow_residual(nu_m, u, w, theta0, theta1s, omega_r, kappa_fg, p):
-    """Residual nu_m - nu_model(nu_m) of the coupled blade-element / inflow system (m/s).
+def blended_inflow_ratio(f_momentum, vc, vx, blend_width):
+    """f_I from the (selected) momentum root and the VRS fit, blended by :func:`momentum_weight`."""
+    s = momentum_weight(vrs_metric(vc, vx), blend_width)
+    return s * f_momentum + (1.0 - s) * vrs_inflow_ratio(vc, vx)
 
-    ``nu_m`` is the ideal (momentum or vortex-ring) induced velocity; the actual one is kappa f_G nu_m (eq 9).
-    The two inflow models are blended at the level of this fixed-point map (weight from the ellipse metric at
-    the current thrust), which is continuous in the state and equal to either model outside the blend band.
+
+@register_jitable
+def thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """2 tau|tau|/(Omega R)^2 - C_T(lam): zero when the thrust implied by nu_h = |tau| is the blade-element one.
+
+    The induced velocity is nu = kappa f_G tau f_I (eq 9) and lam = (nu - w)/(Omega R) (eq 16).
     """
-    mu = u / omega_r
-    lam = (kappa_fg * nu_m - w) / omega_r
-    c_t = thrust_coefficient(theta0, theta1s, mu, lam, p)
-    tau2 = hover_inflow_squared(c_t, omega_r)
-    tau = np.sqrt(tau2) * np.sign(c_t)
-    s = vrs_blend_weight(vrs_metric(u, w, tau, tau2), p[Param.BLEND_WIDTH])
-    nu_mom = momentum_induced_velocity(nu_m, u, w, c_t, omega_r)
-    nu_vrs = vrs_induced_velocity(u, w, tau2)
-    return nu_m - (s * nu_mom + (1.0 - s) * nu_vrs)
+    lam = (kappa_fg * tau * f_i - w) / omega_r
+    return 2.0 * tau * abs(tau) / (omega_r * omega_r) - thrust_coefficient(theta0, theta1s, u / omega_r, lam, p)

@@ -1,0 +1,117 @@
+"""Numeric solution of the induced velocity (eqs 9-10): root selection and the coupled thrust balance.
+
+Numba kernels; the equations they solve are the shared ones of :mod:`autorot.model.rotor`.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ._params import Param
+from .rotor import blended_inflow_ratio, momentum_residual, momentum_weight, thrust_balance_residual, vrs_metric
+
+MAX_ITERATIONS = 100  # both solves stop far earlier; reaching this flags non-convergence
+MOMENTUM_TOL = 1e-14  # relative step at which the momentum Newton iteration stops
+TAU_TOL = 1e-12  # m/s, bracket width at which the thrust-balance iteration stops
+TAU_FLOOR = 1e-9  # m/s: |nu_h| below this is zero thrust (no induced velocity)
+
+
+@numba.njit(cache=True)
+def momentum_inflow_ratio(vc, vx):
+    """Momentum-theory f_I with the spec's root selection (model.md sec. 3).
+
+    Largest positive root of f^4 + 2 vc f^3 + (vc^2 + vx^2) f^2 - 1 = 0 for vc >= -1.5 (normal working state),
+    smallest for vc < -1.5 (windmill brake). Safeguarded Newton on h(f) = f sqrt(vx^2 + (vc + f)^2) - 1 started
+    from the side of the wanted root: from f0 = max(1, 1 - vc), above every root (h > 0 there) and in the convex
+    part of h, for the largest; from 0 (h = -1), in the concave part, for the smallest. The bracket
+    [lo, hi] with h(lo) < 0 < h(hi) is kept, and a step leaving it is replaced by bisection, so the iteration
+    always converges. Returns (f, iterations).
+    """
+    lo, hi = 0.0, max(1.0, 1.0 - vc)
+    if vc < -1.5 and momentum_residual(1.0, vc, vx) >= 0.0:
+        hi = 1.0  # the smallest root lies in (0, 1]: outside the vortex-ring ellipse h(1) >= 0
+        f = lo
+    else:
+        f = hi
+    for it in range(MAX_ITERATIONS):
+        s = np.sqrt(vx * vx + (vc + f) ** 2)
+        h = f * s - 1.0
+        if h < 0.0:
+            lo = f
+        else:
+            hi = f
+        dh = s + f * (vc + f) / s if s > 0.0 else 0.0
+        if dh > 0.0:
+            step = h / dh
+            if abs(step) <= MOMENTUM_TOL * (1.0 + f):
+                return f - step, it + 1
+            f_new = f - step
+        else:
+            f_new = -1.0  # forces bisection
+        if not (lo <= f_new <= hi):
+            f_new = 0.5 * (lo + hi)
+            if hi - lo <= MOMENTUM_TOL * (1.0 + f):
+                return f_new, it + 1
+        f = f_new
+    return f, MAX_ITERATIONS + 1
+
+
+@numba.njit(cache=True)
+def inflow_ratio(vc, vx, blend_width):
+    """f_I(vc, vx): selected momentum root, Johnson's VRS fit inside the ellipse, blended across its edge."""
+    s = momentum_weight(vrs_metric(vc, vx), blend_width)
+    f_mom, it = (momentum_inflow_ratio(vc, vx) if s > 0.0 else (0.0, 0))
+    return blended_inflow_ratio(f_mom, vc, vx, blend_width), it
+
+
+@numba.njit(cache=True)
+def _balance(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """Thrust-balance residual at signed nu_h = tau, with f_I evaluated at the mirrored flow vc = -w/tau."""
+    if abs(tau) < TAU_FLOOR:
+        return thrust_balance_residual(0.0, 0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p), 0.0
+    f_i, _ = inflow_ratio(-w / tau, abs(u) / abs(tau), p[Param.BLEND_WIDTH])
+    return thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p), f_i
+
+
+@numba.njit(cache=True)
+def solve_hover_inflow(u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """Solve the coupled thrust/inflow balance for tau = signed nu_h (m/s).
+
+    Bracket: the root has the sign opposite to the residual at tau = 0 (zero induced velocity). Starting from
+    the thrust with no induced velocity, tau_1 = sqrt((Omega R)^2 |C_T(lam = -w/Omega R)|/2), the bracket is
+    doubled until the residual changes sign (more thrust brings more induced velocity and less blade-element
+    thrust, so one step usually suffices); then Illinois regula falsi. Returns (tau, f_I, iterations).
+    """
+    r0, _ = _balance(0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    if r0 == 0.0:
+        return 0.0, 0.0, 0
+    direction = -1.0 if r0 > 0.0 else 1.0
+    b = direction * max(omega_r * np.sqrt(0.5 * abs(r0)), 1e-3)
+    rb, fb_i = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    a, ra = 0.0, r0
+    grow = 0
+    while ra * rb > 0.0 and grow < 30:
+        a, ra = b, rb
+        b = 2.0 * b
+        rb, fb_i = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        grow += 1
+    if ra * rb > 0.0:
+        return np.nan, np.nan, MAX_ITERATIONS + 1
+    side = 0
+    for it in range(MAX_ITERATIONS):
+        c = (a * rb - b * ra) / (rb - ra)
+        rc, fc_i = _balance(c, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        if rc == 0.0 or abs(b - a) <= TAU_TOL * (1.0 + abs(c)):
+            return c, fc_i, it + 1
+        if rc * rb > 0.0:
+            b, rb = c, rc
+            if side == -1:
+                ra *= 0.5
+            side = -1
+        else:
+            a, ra = c, rc
+            if side == 1:
+                rb *= 0.5
+            side = 1
+    return c, fc_i, MAX_ITERATIONS + 1
