@@ -1,0 +1,133 @@
+"""The ``autorot`` command: a thin shell that parses, calls one public function, and formats the result.
+
+Every subcommand prints human-readable text by default and one JSON object on stdout with ``--json``; progress
+and logs go to stderr. Bad input exits with status 2 and one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+class UserError(Exception):
+    """An input problem to report as one line (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        raise UserError(f"{self.prog}: error: {message}")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def _emit(result: dict, as_json: bool, human: Callable[[dict], str]) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(result, allow_nan=False) + "\n")
+    else:
+        sys.stdout.write(human(result) + "\n")
+
+
+# ------------------------------------------------------------------------------------------------ trim
+def _cmd_trim(args: argparse.Namespace) -> None:
+    from .model import ModelParams
+    from .model.trim import trim
+    from .vehicle import load_vehicle
+
+    params = ModelParams(vehicle=load_vehicle(args.vehicle))
+    if args.speed < 0:
+        raise UserError(f"--speed {args.speed}: must be >= 0 m/s (forward speed)")
+    t = trim(args.mode, args.speed, params)
+    result = {
+        "mode": t.mode,
+        "speed_mps": t.speed,
+        "vz_mps": t.descent_rate,
+        "theta_deg": math.degrees(t.theta),
+        "collective_deg": math.degrees(t.collective),
+        "cyclic_deg": math.degrees(t.cyclic),
+        "power_kw": t.power / 1e3,
+        "rotor_pct": 100.0 * t.rotor_speed / params.vehicle.rotor_speed_nominal,
+    }
+
+    def human(r: dict) -> str:
+        title = "power-on level flight" if r["mode"] == "level" else "steady autorotation"
+        return "\n".join(
+            [
+                f"{params.vehicle.name}: {title} at {r['speed_mps']:.1f} m/s forward speed",
+                f"  descent rate     {r['vz_mps']:8.2f} m/s",
+                f"  pitch attitude   {r['theta_deg']:8.2f} deg",
+                f"  collective 0.75R {r['collective_deg']:8.2f} deg",
+                f"  cyclic theta1s   {r['cyclic_deg']:8.2f} deg",
+                f"  rotor power      {r['power_kw']:8.1f} kW",
+                f"  rotor speed      {r['rotor_pct']:8.1f} %",
+            ]
+        )
+
+    _emit(result, args.json, human)
+
+
+def _add_trim(sub) -> None:
+    p = sub.add_parser("trim", help="trim the 3-DOF model in level flight or steady autorotation",
+                       description="Trim the 3-DOF S-58 model: power-on level flight or steady autorotation "
+                                   "(collective, cyclic, attitude and descent rate or power).")  # fmt: skip
+    p.add_argument("--mode", required=True, choices=["level", "autorotation"], help="flight condition")
+    p.add_argument("--speed", required=True, type=_finite_float, help="forward speed, m/s (0-60)")
+    p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_trim)
+
+
+# ------------------------------------------------------------------------------------------------ main
+_COMMANDS: list[Callable] = [_add_trim]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="autorot", description="Helicopter autorotation landing planner (FT-DP, S-58).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for add in _COMMANDS:
+        add(sub)
+    return parser
+
+
+def _expected_errors() -> tuple[type[BaseException], ...]:
+    from .model.trim import TrimError
+    from .vehicle import VehicleError
+
+    return (UserError, VehicleError, TrimError, ValueError, FileNotFoundError, PermissionError)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``autorot`` command; returns the exit status."""
+    np.seterr(all="ignore")  # numerics report failures explicitly; no stray warnings on the terminal
+    try:
+        args = build_parser().parse_args(argv)
+        args.func(args)
+    except _expected_errors() as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if not msg.startswith("autorot"):
+            msg = f"autorot: error: {msg}"
+        sys.stderr.write(msg + "\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("autorot: interrupted\n")
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
