@@ -21,7 +21,12 @@ ALLOWED = {
     "plotting": {"planning", "dp", "model", "sim6dof", "tracking", "analysis", "vehicle", "io"},
     "cli": None,  # the top: may import anything
 }
-THIRD_PARTY_HOME = {"casadi": {"baselines"}, "matplotlib": {"plotting"}, "dask": {"analysis"}, "distributed": {"analysis"}}
+THIRD_PARTY_HOME = {
+    "casadi": {"baselines"},
+    "matplotlib": {"plotting"},
+    "dask": {"analysis"},
+    "distributed": {"analysis"},
+}
 
 
 def _layer(path: Path) -> str:

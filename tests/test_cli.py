@@ -19,7 +19,16 @@ def test_trim_autorotation_json(capsys):
     code, out, _ = run(capsys, "trim", "--mode", "autorotation", "--speed", "20", "--json")
     r = json.loads(out)
     assert code == 0
-    assert set(r) == {"mode", "speed_mps", "vz_mps", "theta_deg", "collective_deg", "cyclic_deg", "power_kw", "rotor_pct"}
+    assert set(r) == {
+        "mode",
+        "speed_mps",
+        "vz_mps",
+        "theta_deg",
+        "collective_deg",
+        "cyclic_deg",
+        "power_kw",
+        "rotor_pct",
+    }
     assert r["vz_mps"] == pytest.approx(10.4, abs=0.4)  # model.md sec. 5
     assert r["rotor_pct"] == pytest.approx(100.0, abs=1.0) and r["rotor_pct"] > 0
     assert r["power_kw"] == 0.0
@@ -53,5 +62,7 @@ def test_bad_input_is_one_line_and_nonzero(capsys, argv, needle):
 
 
 def test_console_script_help():
-    r = subprocess.run([sys.executable, "-m", "autorot.cli", "trim", "--help"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "autorot.cli", "trim", "--help"], capture_output=True, text=True
+    )
     assert r.returncode == 0 and "--mode" in r.stdout

@@ -54,8 +54,10 @@ def _write(tmp_path: Path, text: str) -> Path:
         (lambda s: s.replace("mass = { value = 4500.0", "mass = { value = nan"), "mass = nan.*finite"),
         (lambda s: s.replace('mass = { value = 4500.0, unit = "kg"', 'mass = { value = 4500.0, unit = "lb"'),
          "'mass' has unit 'lb'"),
-        (lambda s: "\n".join(ln for ln in s.splitlines() if not ln.startswith("rotor_radius")), "missing field 'rotor_radius'"),
-        (lambda s: s + '\n[extra]\nwing_span = { value = 1.0, unit = "m", source = "[E] x" }\n', "unknown field 'wing_span'"),
+        (lambda s: "\n".join(ln for ln in s.splitlines() if not ln.startswith("rotor_radius")),
+         "missing field 'rotor_radius'"),
+        (lambda s: s + '\n[extra]\nwing_span = { value = 1.0, unit = "m", source = "[E] x" }\n',
+         "unknown field 'wing_span'"),
         (lambda s: s.replace("[airframe]", "[airframe"), "not valid TOML"),
         (lambda s: s.replace('n_blades = { value = 4,', 'n_blades = { value = 4.5,'), "n_blades = 4.5.*integer"),
     ],
@@ -73,5 +75,7 @@ def test_unknown_vehicle_name():
 
 
 def test_signed_fields_may_be_negative(tmp_path):
-    path = _write(tmp_path, S58.read_text().replace("hub_aft_of_cg = { value = 0.175", "hub_aft_of_cg = { value = -0.1"))
+    path = _write(
+        tmp_path, S58.read_text().replace("hub_aft_of_cg = { value = 0.175", "hub_aft_of_cg = { value = -0.1")
+    )
     assert load_vehicle(path).hub_aft_of_cg == -0.1

@@ -83,6 +83,34 @@ class Vehicle:
     tail_rotor_arm: float = field(metadata=_p("m", "tail rotor hub aft of the main shaft"))
     tail_rotor_speed: float = field(metadata=_p("rad/s", "tail rotor speed"))
     tail_rotor_solidity: float = field(metadata=_p("1", "sigma_TR"))
+    # 6-DOF model
+    speed_of_sound: float = field(metadata=_p("m/s", "a, speed of sound (blade-element Mach number)"))
+    blade_root_cutout: float = field(
+        metadata=_p("m", "radius (from the shaft) where the lifting blade starts")
+    )
+    lag_damper_coefficient: float = field(metadata=_p("N*m*s/rad", "linear lag-damper moment per lag rate"))
+    hub_drive_inertia: float = field(
+        metadata=_p("kg*m^2", "hub + drive train (incl. tail rotor) inertia at main-rotor speed, beyond I_R")
+    )
+    tail_rotor_height_above_cg: float = field(metadata=_p("m", "tail rotor hub above the CG", signed=True))
+    tail_rotor_twist: float = field(metadata=_p("rad", "tail rotor blade linear twist", signed=True))
+    tail_rotor_root_cutout: float = field(metadata=_p("m", "tail rotor lifting blade starts at this radius"))
+    htail_height_above_cg: float = field(metadata=_p("m", "horizontal tail above the CG", signed=True))
+    vtail_area: float = field(metadata=_p("m^2", "S_V, vertical tail (fin) area"))
+    vtail_lift_slope: float = field(metadata=_p("1/rad", "a_V, fin lift-curve slope"))
+    vtail_arm: float = field(metadata=_p("m", "l_V, fin aft of the CG"))
+    vtail_height_above_cg: float = field(metadata=_p("m", "fin centre of pressure above the CG", signed=True))
+    tail_surface_drag: float = field(metadata=_p("1", "zero-lift drag coefficient of the tail plates"))
+    fuselage_lift_area_slope: float = field(
+        metadata=_p("m^2/rad", "fuselage lift per dynamic pressure per rad")
+    )
+    fuselage_side_area_slope: float = field(
+        metadata=_p("m^2/rad", "fuselage side force per dynamic pressure per rad of sideslip")
+    )
+    gear_main_fwd_of_cg: float = field(metadata=_p("m", "main wheels ahead of the CG", signed=True))
+    gear_main_half_track: float = field(metadata=_p("m", "half the main-wheel track"))
+    gear_tail_aft_of_cg: float = field(metadata=_p("m", "tail wheel aft of the CG"))
+    gear_tail_below_cg: float = field(metadata=_p("m", "tail wheel contact point below the CG", signed=True))
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -119,7 +147,11 @@ class Vehicle:
     def lock_number(self) -> float:
         """gamma = rho a c R^4 / I_b (spec model.md sec. 4: about 8.73 for the S-58)."""
         return (
-            self.air_density * self.lift_slope * self.blade_chord * self.rotor_radius**4 / self.blade_flap_inertia
+            self.air_density
+            * self.lift_slope
+            * self.blade_chord
+            * self.rotor_radius**4
+            / self.blade_flap_inertia
         )
 
     @property
@@ -151,7 +183,9 @@ def vehicle_path(name_or_path: str | Path) -> Path:
             for q in (resources.files("autorot") / "vehicles").iterdir()
             if q.name.endswith(".toml")
         )
-        raise VehicleError(f"unknown vehicle {str(name_or_path)!r}: expected one of {available} or a .toml path")
+        raise VehicleError(
+            f"unknown vehicle {str(name_or_path)!r}: expected one of {available} or a .toml path"
+        )
     return Path(str(shipped))
 
 
@@ -171,7 +205,9 @@ def load_vehicle(name_or_path: str | Path = "s58") -> Vehicle:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise VehicleError(f"vehicle file {path} is not valid TOML: {exc}") from None
     if raw.get("format") != VEHICLE_FORMAT:
-        raise VehicleError(f"vehicle file {path}: format = {raw.get('format')!r}, expected {VEHICLE_FORMAT!r}")
+        raise VehicleError(
+            f"vehicle file {path}: format = {raw.get('format')!r}, expected {VEHICLE_FORMAT!r}"
+        )
     name = raw.get("name")
     if not isinstance(name, str) or not name:
         raise VehicleError(f"vehicle file {path}: missing field 'name'")

@@ -18,9 +18,9 @@ from autorot.model import (
     normalized_rhs,
     rhs,
 )
+from autorot.model._inflow import _balance
 from autorot.model.integrate import rk4_step, simulate
 from autorot.model.longitudinal import induced_velocity_inputs
-from autorot.model._inflow import _balance
 from autorot.model.trim import trim_autorotation, trim_level
 
 P = ModelParams()

@@ -86,9 +86,20 @@ def test_thrust_and_h_force_are_the_blade_element_integrals(rng, tip_loss):
     p = P.vector.copy()
     p[Param.TIP_LOSS] = tip_loss
     for _ in range(50):
-        th0, th1s, mu, lam, b0, b1c = rng.uniform([0, -0.2, 0, -0.1, 0, -0.1], [0.3, 0.2, 0.45, 0.1, 0.1, 0.1])
+        th0, th1s, mu, lam, b0, b1c = rng.uniform(
+            [0, -0.2, 0, -0.1, 0, -0.1], [0.3, 0.2, 0.45, 0.1, 0.1, 0.1]
+        )
         c_t, c_hi, c_qi, flap_work = bet_coefficients(
-            th0, th1s, mu, lam, b0, b1c, sigma=p[Param.SIGMA], a=p[Param.LIFT_SLOPE], twist=p[Param.TWIST], b=tip_loss
+            th0,
+            th1s,
+            mu,
+            lam,
+            b0,
+            b1c,
+            sigma=p[Param.SIGMA],
+            a=p[Param.LIFT_SLOPE],
+            twist=p[Param.TWIST],
+            b=tip_loss,
         )
         # Gauss quadrature is exact for these polynomial integrands: round-off only
         assert thrust_coefficient(th0, th1s, mu, lam, p) == pytest.approx(c_t, abs=1e-15)
@@ -107,7 +118,16 @@ def test_torque_identity_holds_exactly_with_the_flapping_of_eq15(rng):
         th0, th1s, mu, lam, b0 = rng.uniform([0, -0.2, 0, -0.1, 0], [0.3, 0.2, 0.45, 0.1, 0.1])
         b1c = longitudinal_flapping(th0, th1s, mu, lam, 0.0, 1.0, p)
         c_t, c_hi, c_qi, flap_work = bet_coefficients(
-            th0, th1s, mu, lam, b0, b1c, sigma=p[Param.SIGMA], a=p[Param.LIFT_SLOPE], twist=p[Param.TWIST], b=1.0
+            th0,
+            th1s,
+            mu,
+            lam,
+            b0,
+            b1c,
+            sigma=p[Param.SIGMA],
+            a=p[Param.LIFT_SLOPE],
+            twist=p[Param.TWIST],
+            b=1.0,
         )
         assert abs(flap_work) < 1e-17
         assert c_qi == pytest.approx(lam * c_t - mu * c_hi, abs=1e-16)

@@ -9,7 +9,13 @@ import numba
 import numpy as np
 
 from ._params import Param
-from .rotor import blended_inflow_ratio, momentum_residual, momentum_weight, thrust_balance_residual, vrs_metric
+from .rotor import (
+    blended_inflow_ratio,
+    momentum_residual,
+    momentum_weight,
+    thrust_balance_residual,
+    vrs_metric,
+)
 
 MAX_ITERATIONS = 100  # both solves stop far earlier; reaching this flags non-convergence
 MOMENTUM_TOL = 1e-14  # relative step at which the momentum Newton iteration stops
@@ -61,7 +67,7 @@ def momentum_inflow_ratio(vc, vx):
 def inflow_ratio(vc, vx, blend_width):
     """f_I(vc, vx): selected momentum root, Johnson's VRS fit inside the ellipse, blended across its edge."""
     s = momentum_weight(vrs_metric(vc, vx), blend_width)
-    f_mom, it = (momentum_inflow_ratio(vc, vx) if s > 0.0 else (0.0, 0))
+    f_mom, it = momentum_inflow_ratio(vc, vx) if s > 0.0 else (0.0, 0)
     return blended_inflow_ratio(f_mom, vc, vx, blend_width), it
 
 
