@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from ._inflow import MAX_ITERATIONS, solve_hover_inflow
+from ._inflow import MAX_ITERATIONS, momentum_inflow_ratio, solve_hover_inflow
 from ._params import ModelParams, Param
 from .rotor import (
     coning,
@@ -50,6 +50,7 @@ __all__ = [
     "denormalize_control",
     "denormalize_state",
     "induced_velocity",
+    "inflow_solution",
     "loads",
     "normalize_control",
     "normalize_state",
@@ -330,3 +331,25 @@ def normalized_rhs(xn: np.ndarray, un: np.ndarray, params: ModelParams) -> np.nd
     """d x_normalised / dt (per second) of the normalised state, for the dynamic programming."""
     s = state_scale(params)
     return rhs(np.asarray(xn) / s, denormalize_control(un, params), params) * s
+
+
+@numba.njit(cache=True)
+def _inflow_batch(x, u, p, out):
+    for i in range(x.shape[0]):
+        uu, ww, omega_r, kappa_fg = induced_velocity_inputs(x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 5], p)
+        tau, f_i, it = solve_hover_inflow(uu, ww, u[i, 0], u[i, 1], omega_r, kappa_fg, p)
+        vc = -ww / tau if tau != 0.0 else 0.0
+        vx = abs(uu) / abs(tau) if tau != 0.0 else 0.0
+        f_mom, _ = momentum_inflow_ratio(vc, vx)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = tau, f_i, f_mom, it
+
+
+def inflow_solution(x: np.ndarray, u: np.ndarray, params: ModelParams) -> np.ndarray:
+    """(tau, f_I, f_momentum, iterations) per state: signed nu_h (m/s), blended and momentum inflow ratios.
+
+    The algebraic variables of the direct method's formulation, and a window into the inflow solve.
+    """
+    xb, ub, shape = _as_batch(x, u)
+    out = np.empty((xb.shape[0], 4))
+    _inflow_batch(xb, ub, params.vector, out)
+    return out.reshape(*shape, 4)
