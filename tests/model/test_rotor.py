@@ -81,6 +81,12 @@ def test_blend_is_continuous_and_exact_outside_its_band():
     assert jump > 0.01
 
 
+def _quadrature(p, *inputs):
+    return bet_coefficients(
+        *inputs, sigma=p[Param.SIGMA], a=p[Param.LIFT_SLOPE], twist=p[Param.TWIST], b=p[Param.TIP_LOSS]
+    )
+
+
 @pytest.mark.parametrize("tip_loss", [1.0, 0.97])
 def test_thrust_and_h_force_are_the_blade_element_integrals(rng, tip_loss):
     p = P.vector.copy()
@@ -89,18 +95,7 @@ def test_thrust_and_h_force_are_the_blade_element_integrals(rng, tip_loss):
         th0, th1s, mu, lam, b0, b1c = rng.uniform(
             [0, -0.2, 0, -0.1, 0, -0.1], [0.3, 0.2, 0.45, 0.1, 0.1, 0.1]
         )
-        c_t, c_hi, c_qi, flap_work = bet_coefficients(
-            th0,
-            th1s,
-            mu,
-            lam,
-            b0,
-            b1c,
-            sigma=p[Param.SIGMA],
-            a=p[Param.LIFT_SLOPE],
-            twist=p[Param.TWIST],
-            b=tip_loss,
-        )
+        c_t, c_hi, c_qi, flap_work = _quadrature(p, th0, th1s, mu, lam, b0, b1c)
         # Gauss quadrature is exact for these polynomial integrands: round-off only
         assert thrust_coefficient(th0, th1s, mu, lam, p) == pytest.approx(c_t, abs=1e-15)
         assert h_force_induced(th0, th1s, mu, lam, b0, b1c, p) == pytest.approx(c_hi, abs=1e-15)
@@ -117,17 +112,6 @@ def test_torque_identity_holds_exactly_with_the_flapping_of_eq15(rng):
     for _ in range(50):
         th0, th1s, mu, lam, b0 = rng.uniform([0, -0.2, 0, -0.1, 0], [0.3, 0.2, 0.45, 0.1, 0.1])
         b1c = longitudinal_flapping(th0, th1s, mu, lam, 0.0, 1.0, p)
-        c_t, c_hi, c_qi, flap_work = bet_coefficients(
-            th0,
-            th1s,
-            mu,
-            lam,
-            b0,
-            b1c,
-            sigma=p[Param.SIGMA],
-            a=p[Param.LIFT_SLOPE],
-            twist=p[Param.TWIST],
-            b=1.0,
-        )
+        c_t, c_hi, c_qi, flap_work = _quadrature(p, th0, th1s, mu, lam, b0, b1c)
         assert abs(flap_work) < 1e-17
         assert c_qi == pytest.approx(lam * c_t - mu * c_hi, abs=1e-16)
