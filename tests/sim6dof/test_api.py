@@ -10,8 +10,8 @@ def test_public_api_is_pinned():
     assert sorted(s6.__all__) == sorted(
         ["AirfoilTable", "ControlSchedule", "Control", "FrozenControls", "HelicopterModel", "Mode", "ModelConfig",
          "Output", "SimConfig", "SimResult", "SimStatus", "Simulator", "State", "StateLayout", "TimeHistory",
-         "TouchdownState", "TrimConfig", "TrimResult", "TrimStatus", "initial_state", "load_naca0012",
-         "run_open_loop", "trim_level_flight"]
+         "TouchdownState", "TrimConfig", "TrimResult", "TrimStatus", "earth_velocity", "euler_angles",
+         "initial_state", "load_naca0012", "lowest_wheel_height", "run_open_loop", "trim_level_flight"]
     )  # fmt: skip
     for name in s6.__all__:
         assert getattr(s6, name) is not None
@@ -24,3 +24,18 @@ def test_sixdof_vehicle_fields_have_sources():
     for key, entry in six.items():
         assert entry["source"].startswith(("[C]", "[E]")), key
         assert len(entry["source"]) > 20, key  # a reason, not just a tag
+
+
+def test_jit_cache_guard_covers_every_compiled_module():
+    # numba re-validates a cached function against its own file only; the guard must hash every module
+    # that holds compiled code (or enum constants compiled code uses)
+    import re
+    from pathlib import Path
+
+    from autorot.sim6dof import _jitcache
+
+    pkg = Path(s6.__file__).parent
+    pattern = re.compile(r"^(@njit|class \w+\(IntEnum\))", re.MULTILINE)
+    compiled = {p.name for p in pkg.glob("*.py") if pattern.search(p.read_text())}
+    assert "dynamics.py" in compiled and "state.py" in compiled
+    assert compiled <= set(_jitcache.COMPILED_SOURCES)

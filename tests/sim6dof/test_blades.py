@@ -31,10 +31,31 @@ def test_blade_loads_in_pure_rotation_match_a_direct_sum(model, vehicle):
     e = vehicle.hinge_offset
     v_b = np.array([0.0, 0.0, om, 0.0, om * e, 0.0])  # spatial velocity of the hinge frame
     f = model.airfoil
-    fext, sums = blade_loads(np.eye(3), np.array([e, 0.0, 0.0]), v_b, 0.0, th, 0.0, 0.0, 0.0, 0.0, 0.0,
-                             vehicle.air_density, vehicle.speed_of_sound, vehicle.rotor_radius, e,
-                             vehicle.blade_chord, 0.0, model.ex, model.edx, model.elift, f.step, f.cl, f.cd,
-                             f.compressibility_params)
+    fext, sums = blade_loads(
+        np.eye(3),
+        np.array([e, 0.0, 0.0]),
+        v_b,
+        0.0,
+        th,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        vehicle.air_density,
+        vehicle.speed_of_sound,
+        vehicle.rotor_radius,
+        e,
+        vehicle.blade_chord,
+        0.0,
+        model.ex,
+        model.edx,
+        model.elift,
+        f.step,
+        f.cl,
+        f.cd,
+        f.compressibility_params,
+    )
     r = e + model.ex
     ut = om * r
     cl, cd = f.coefficients(np.full_like(r, th), ut / vehicle.speed_of_sound)
@@ -51,10 +72,31 @@ def test_reverse_flow_lift_direction(model, vehicle):
     e = vehicle.hinge_offset
     v_b = np.array([0.0, 0.0, 0.0, 0.0, -50.0, 0.0])  # translating along -y_B, no rotation
     f = model.airfoil
-    _, sums = blade_loads(np.eye(3), np.array([e, 0.0, 0.0]), v_b, 0.0, math.radians(8.0), 0.0, 0.0, 0.0, 0.0,
-                          0.0, vehicle.air_density, vehicle.speed_of_sound, vehicle.rotor_radius, e,
-                          vehicle.blade_chord, 0.0, model.ex, model.edx, model.elift, f.step, f.cl, f.cd,
-                          f.compressibility_params)
+    _, sums = blade_loads(
+        np.eye(3),
+        np.array([e, 0.0, 0.0]),
+        v_b,
+        0.0,
+        math.radians(8.0),
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        vehicle.air_density,
+        vehicle.speed_of_sound,
+        vehicle.rotor_radius,
+        e,
+        vehicle.blade_chord,
+        0.0,
+        model.ex,
+        model.edx,
+        model.elift,
+        f.step,
+        f.cl,
+        f.cd,
+        f.compressibility_params,
+    )
     cl_rev, _ = f.coefficients(math.radians(8.0 - 180.0), 50.0 / vehicle.speed_of_sound)
     assert cl_rev > 0  # cl(-172 deg) > 0 ...
     assert sums[0] < 0  # ... and with U_T < 0 the lift points down (towards -z)
@@ -81,9 +123,11 @@ def quasi_steady_flap(vehicle, lock, x, u):
     mu = x[State.U] / tip  # zero shaft tilt: the hub plane is the body x-y plane
     lam = x[State.INFLOW_0] / tip - x[State.W] / tip  # model.md eq 16
     th0, th1s, tw, b = u[0], u[2], vehicle.blade_twist, vehicle.tip_loss
-    beta0 = lock / 8 * ((th0 - 0.75 * tw) * (1 + mu**2) * b**4 + 0.8 * tw * (1 + 5 / 6 * mu**2) * b**5
-                        - 4 / 3 * (lam - mu * th1s) * b**3) - 1.5 * vehicle.gravity / (
-        vehicle.rotor_speed_nominal**2 * vehicle.rotor_radius)
+    beta0 = lock / 8 * (
+        (th0 - 0.75 * tw) * (1 + mu**2) * b**4
+        + 0.8 * tw * (1 + 5 / 6 * mu**2) * b**5
+        - 4 / 3 * (lam - mu * th1s) * b**3
+    ) - 1.5 * vehicle.gravity / (vehicle.rotor_speed_nominal**2 * vehicle.rotor_radius)
     beta1c = -8 / 3 * mu * (th0 - 0.75 * (lam - mu * th1s)) / (1 - 0.5 * mu**2) - th1s
     return beta0, beta1c
 
@@ -112,5 +156,6 @@ def test_trimmed_state_is_periodic(model, trims):
     lay = model.layout
     for sl, tol in ((lay.beta, 2e-4), (lay.zeta, 2e-4), (lay.beta_dot, 5e-3), (lay.zeta_dot, 5e-3)):
         np.testing.assert_allclose(x1[sl], x0[sl], atol=tol)
-    np.testing.assert_allclose(x1[State.INFLOW_0:State.INFLOW_TR + 1], x0[State.INFLOW_0:State.INFLOW_TR + 1],
-                               atol=2e-3)
+    np.testing.assert_allclose(
+        x1[State.INFLOW_0 : State.INFLOW_TR + 1], x0[State.INFLOW_0 : State.INFLOW_TR + 1], atol=2e-3
+    )

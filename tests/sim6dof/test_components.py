@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from autorot.sim6dof import HelicopterModel
-from autorot.sim6dof.helicopter import Param
 from autorot.sim6dof.airframe import airframe_loads, gear_points, plate_coefficients
+from autorot.sim6dof.helicopter import Param
 from autorot.sim6dof.tail_rotor import tail_rotor_loads
 
 
@@ -15,10 +15,28 @@ def tr_loads(model, v_hub, pedal, v_tr, omega=None):
     p = model.params
     f = model.airfoil
     om = p[Param.TR_GEAR] * model.vehicle.rotor_speed_nominal if omega is None else omega
-    return tail_rotor_loads(np.asarray(v_hub, dtype=float), om, pedal, v_tr, p[Param.RHO], p[Param.A_SOUND],
-                            p[Param.TR_R], p[Param.TR_CHORD], p[Param.TR_NB], p[Param.TR_TWIST], p[Param.TIP_LOSS],
-                            model.tr_r, model.tr_dr, model.tr_cos, model.tr_sin, f.step, f.cl, f.cd,
-                            f.compressibility_params, p[Param.V_FLOOR])
+    return tail_rotor_loads(
+        np.asarray(v_hub, dtype=float),
+        om,
+        pedal,
+        v_tr,
+        p[Param.RHO],
+        p[Param.A_SOUND],
+        p[Param.TR_R],
+        p[Param.TR_CHORD],
+        p[Param.TR_NB],
+        p[Param.TR_TWIST],
+        p[Param.TIP_LOSS],
+        model.tr_r,
+        model.tr_dr,
+        model.tr_cos,
+        model.tr_sin,
+        f.step,
+        f.cl,
+        f.cd,
+        f.compressibility_params,
+        p[Param.V_FLOOR],
+    )
 
 
 def test_tail_rotor_hover_thrust_and_momentum_inflow(model):
@@ -68,9 +86,21 @@ def af_loads(model, vb, wb=(0.0, 0.0, 0.0)):
     p = model.params
     ht = np.array([p[Param.HT_X], p[Param.HT_Y], p[Param.HT_Z]])
     vt = np.array([p[Param.VT_X], p[Param.VT_Y], p[Param.VT_Z]])
-    return airframe_loads(np.asarray(vb, dtype=float), np.asarray(wb, dtype=float), p[Param.RHO], p[Param.F_AREA],
-                          p[Param.S_LIFT], p[Param.S_SIDE], p[Param.HT_AREA], p[Param.HT_SLOPE], ht,
-                          p[Param.VT_AREA], p[Param.VT_SLOPE], vt, p[Param.TAIL_CD0])
+    return airframe_loads(
+        np.asarray(vb, dtype=float),
+        np.asarray(wb, dtype=float),
+        p[Param.RHO],
+        p[Param.F_AREA],
+        p[Param.S_LIFT],
+        p[Param.S_SIDE],
+        p[Param.HT_AREA],
+        p[Param.HT_SLOPE],
+        ht,
+        p[Param.VT_AREA],
+        p[Param.VT_SLOPE],
+        vt,
+        p[Param.TAIL_CD0],
+    )
 
 
 def test_fuselage_drag_is_the_flat_plate_area(model, vehicle):
@@ -78,8 +108,9 @@ def test_fuselage_drag_is_the_flat_plate_area(model, vehicle):
     v = 30.0
     f, mo = af_loads(model, (v, 0.0, 0.0))
     q = 0.5 * vehicle.air_density * v * v
-    assert -f[0] == pytest.approx(q * (vehicle.flat_plate_area + vehicle.tail_surface_drag
-                                       * (vehicle.htail_area + vehicle.vtail_area)), rel=1e-12)
+    assert -f[0] == pytest.approx(
+        q * (vehicle.flat_plate_area + vehicle.tail_surface_drag * (vehicle.htail_area + vehicle.vtail_area)), rel=1e-12
+    )
     np.testing.assert_allclose(f[1:], 0.0, atol=1e-9)
 
 

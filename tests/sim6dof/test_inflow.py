@@ -67,6 +67,7 @@ def test_empirical_inflow_is_finite_and_positive(vc, vx):
 def integrate_inflow(v, thrust, vx, vc, kappa, vrs, moments=(0.0, 0.0), t_end=20.0, dt=2e-3):
     forcing = np.array([thrust, moments[0], moments[1]])
     for _ in range(round(t_end / dt)):
+
         def f(w):
             v1, vm, chi = mass_flow(w[0], thrust, vx, vc, RHO, AREA, kappa, vrs, 0.5)
             return inflow_derivative(w, forcing, v1, vm, chi, RHO, AREA, R)
@@ -148,9 +149,7 @@ def test_vortex_ring_steady_state_follows_the_empirical_curve():
     assert v[0] / NU_H == pytest.approx(1.728, abs=2e-3)
 
 
-@given(
-    st.floats(-30.0, 30.0), st.floats(-1e5, 1e5), st.floats(0.0, 80.0), st.floats(-40.0, 40.0), st.booleans()
-)
+@given(st.floats(-30.0, 30.0), st.floats(-1e5, 1e5), st.floats(0.0, 80.0), st.floats(-40.0, 40.0), st.booleans())
 def test_mass_flow_has_no_singularity(v0, thrust, vx, vc, vrs):
     # spec B.4: no singularity at V_T -> 0 (zero thrust, zero flow, vortex ring, windmill)
     v1, vm, chi = mass_flow(v0, thrust, vx, vc, RHO, AREA, 1.15, vrs, 0.5)

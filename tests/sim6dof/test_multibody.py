@@ -10,17 +10,15 @@ from autorot.sim6dof.rigid_body import quat_from_euler
 
 
 def free_model(vehicle, gravity):
-    return HelicopterModel.from_vehicle(
-        vehicle, ModelConfig(aerodynamics=False, gravity=gravity, lag_damper=False)
-    )
+    return HelicopterModel.from_vehicle(vehicle, ModelConfig(aerodynamics=False, gravity=gravity, lag_damper=False))
 
 
 def spinning_state(model, rng):
     lay = model.layout
     x = np.zeros(lay.size)
-    x[State.Q0:State.Q3 + 1] = quat_from_euler(0.2, -0.1, 0.5)
-    x[State.U:State.W + 1] = (10.0, -3.0, 2.0)
-    x[State.P:State.R + 1] = (0.3, -0.2, 0.4)
+    x[State.Q0 : State.Q3 + 1] = quat_from_euler(0.2, -0.1, 0.5)
+    x[State.U : State.W + 1] = (10.0, -3.0, 2.0)
+    x[State.P : State.R + 1] = (0.3, -0.2, 0.4)
     x[State.OMEGA] = 25.0
     x[lay.beta] = rng.uniform(-0.1, 0.2, lay.n_blades)
     x[lay.zeta] = rng.uniform(-0.1, 0.1, lay.n_blades)
@@ -76,7 +74,7 @@ def test_mass_matrix_is_the_kinetic_energy(vehicle, rng):
         x = spinning_state(model, rng)
         qj, qdj = _joint_vectors(x, model.layout.n_blades)
         e, r = tree_transforms(qj, model.parent, model.axis, model.xt_e, model.xt_r)
-        v0 = np.concatenate([x[State.P:State.R + 1], x[State.U:State.W + 1]])
+        v0 = np.concatenate([x[State.P : State.R + 1], x[State.U : State.W + 1]])
         vel = tree_velocities(v0, qdj, model.parent, model.axis, e, r)
         h = crba(model.parent, model.axis, e, r, model.inertia)
         qd = np.concatenate([v0, qdj])
@@ -94,7 +92,11 @@ def test_total_mass_and_rotor_inertia_match_the_vehicle(vehicle):
     h = crba(model.parent, model.axis, e, r, model.inertia)
     np.testing.assert_allclose(np.diag(h)[3:6], vehicle.mass, rtol=1e-12)
     # unconed, unlagged rotor about the shaft: I_R (blades) + the hub/drive inertia
-    assert h[6, 6] == pytest.approx(vehicle.rotor_inertia + vehicle.hub_drive_inertia
-                                    + vehicle.n_blades * vehicle.blade_mass * vehicle.blade_chord**2 / 12, rel=1e-12)
+    assert h[6, 6] == pytest.approx(
+        vehicle.rotor_inertia
+        + vehicle.hub_drive_inertia
+        + vehicle.n_blades * vehicle.blade_mass * vehicle.blade_chord**2 / 12,
+        rel=1e-12,
+    )
     # the aircraft CG is at the body origin (the linear-angular coupling block vanishes)
     np.testing.assert_allclose(h[3:6, 0:3], 0.0, atol=1e-9)

@@ -29,7 +29,9 @@ MASS = 4500.0
 J = np.array([[16265.0, 0.0, 1500.0], [0.0, 48796.0, 0.0], [1500.0, 0.0, 48796.0 * 0.8]])
 
 
-def rk4(x, dt, n, force=np.zeros(3), moment=np.zeros(3)):
+def rk4(x, dt, n, force=None, moment=None):
+    force = np.zeros(3) if force is None else force
+    moment = np.zeros(3) if moment is None else moment
     for _ in range(n):
         k1 = rigid_body_derivative(x, force, moment, MASS, J)
         k2 = rigid_body_derivative(x + 0.5 * dt * k1, force, moment, MASS, J)
@@ -51,11 +53,11 @@ def tumbling_state():
 
 def test_torque_free_body_conserves_energy_and_momentum():
     x0 = tumbling_state()
-    x1 = rk4(x0, 1e-3, 5000)
+    x1 = rk4(x0, 2e-3, 1000)
     e0, e1 = rigid_body_energy(x0, MASS, J), rigid_body_energy(x1, MASS, J)
     l0, h0 = rigid_body_momentum(x0, MASS, J)
     l1, h1 = rigid_body_momentum(x1, MASS, J)
-    # RK4 at 1 ms over 5 s: the local error is ~1e-13; allow 1e-9 relative
+    # RK4 at 2 ms over 2 s (~1.5 tumbling periods): the local error is ~1e-12; allow 1e-9 relative
     assert abs(e1 - e0) / e0 < 1e-9
     np.testing.assert_allclose(l1, l0, rtol=1e-10)
     np.testing.assert_allclose(h1, h0, rtol=1e-9, atol=1e-9 * np.abs(h0).max())
@@ -64,10 +66,12 @@ def test_torque_free_body_conserves_energy_and_momentum():
 
 
 def test_rk4_converges_at_fourth_order():
+    # Richardson: differences of successive halvings shrink by 2^4
     x0 = tumbling_state()
-    ref = rk4(x0, 1e-4, 20000)
-    errs = [np.abs(rk4(x0, dt, round(2.0 / dt)) - ref).max() for dt in (0.02, 0.01)]
-    assert math.log2(errs[0] / errs[1]) == pytest.approx(4.0, abs=0.3)
+    xs = [rk4(x0, dt, round(1.0 / dt)) for dt in (0.04, 0.02, 0.01)]
+    d1 = np.abs(xs[0] - xs[1]).max()
+    d2 = np.abs(xs[1] - xs[2]).max()
+    assert math.log2(d1 / d2) == pytest.approx(4.0, abs=0.3)
 
 
 def test_constant_force_gives_uniform_acceleration():

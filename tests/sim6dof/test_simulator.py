@@ -13,11 +13,12 @@ from autorot.sim6dof import (
     ControlSchedule,
     Mode,
     SimConfig,
-    Simulator,
     SimStatus,
+    Simulator,
     State,
     initial_state,
     run_open_loop,
+    trim_level_flight,
 )
 from autorot.sim6dof.dynamics import rhs
 
@@ -55,7 +56,7 @@ def test_engine_failure_state_starts_from_trim(power_cuts, model):
     assert h.status is SimStatus.COMPLETED
     # right after the cut the aircraft is still in trim: it has not moved, the rotor is at 100 %
     assert h.rotor_fraction[0] == pytest.approx(1.0, abs=1e-12)
-    np.testing.assert_allclose(h.x[0, State.U:State.R + 1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(h.x[0, State.U : State.R + 1], 0.0, atol=1e-9)
     # the rotor decelerates and the aircraft starts to sink. The hub speed first dips by ~4 % in 0.1 s
     # (the light hub falls back against the lag hinges once the drive torque is gone) while the blades,
     # which carry the rotor's inertia, slow down smoothly; after ~0.3 s the two decay together
@@ -85,8 +86,15 @@ def test_touchdown_ends_the_run(model, trims):
 def test_run_open_loop_contract(vehicle, tmp_path):
     res = run_open_loop(vehicle, 20.0, 0.5, "frozen")
     d = res.to_dict()
-    assert set(d) == {"speed_mps", "duration_s", "final_state", "touchdown", "min_rotor_pct", "sim_time_s",
-                      "wall_time_s"}
+    assert set(d) == {
+        "speed_mps",
+        "duration_s",
+        "final_state",
+        "touchdown",
+        "min_rotor_pct",
+        "sim_time_s",
+        "wall_time_s",
+    }
     json.dumps(d)  # the CLI prints it as one JSON object
     assert d["touchdown"] is None and d["sim_time_s"] == pytest.approx(0.5)
     assert 90.0 < d["min_rotor_pct"] < 100.0
@@ -103,8 +111,13 @@ def test_run_open_loop_contract(vehicle, tmp_path):
 
 @pytest.mark.parametrize(
     "kwargs,match",
-    [({"speed_mps": 70.0}, "outside the trim range"), ({"speed_mps": float("nan")}, "outside the trim range"),
-     ({"duration_s": 0.0}, "duration"), ({"height_m": -5.0}, "height"), ({"controls": "wiggle"}, "controls")],
+    [
+        ({"speed_mps": 70.0}, "outside the trim range"),
+        ({"speed_mps": float("nan")}, "outside the trim range"),
+        ({"duration_s": 0.0}, "duration"),
+        ({"height_m": -5.0}, "height"),
+        ({"controls": "wiggle"}, "controls"),
+    ],
 )
 def test_run_open_loop_rejects_bad_input(vehicle, kwargs, match):
     args = {"speed_mps": 10.0, "duration_s": 1.0, **kwargs}
@@ -122,8 +135,7 @@ def test_schedule_and_governed_rotor(model, trims):
     sim = Simulator(model, SimConfig(record_every=4))
     x0 = initial_state(model, tr, 500.0)
     sched = ControlSchedule(times=(0.0, 0.5), values=((0, 0, 0, 0), (-math.radians(3.0), 0, 0, 0)))
-    hist = sim.run(x0, lambda t, x, u, _s=sched, _u=tr.controls: _s(t, x, _u), 1.0, u0=tr.controls,
-                   mode=Mode.ENGINE_ON)
+    hist = sim.run(x0, lambda t, x, u, _s=sched, _u=tr.controls: _s(t, x, _u), 1.0, u0=tr.controls, mode=Mode.ENGINE_ON)
     assert hist.rotor_fraction == pytest.approx(1.0, abs=1e-9)  # the governor holds Omega
     assert math.degrees(hist.u[-1, 0] - tr.controls[0]) == pytest.approx(-3.0)
     assert hist.earth_velocity[-1, 2] > 0.5  # less collective: it sinks
@@ -132,19 +144,26 @@ def test_schedule_and_governed_rotor(model, trims):
 
 @settings(max_examples=300)
 @given(
-    st.floats(-80.0, 80.0), st.floats(-30.0, 30.0), st.floats(-40.0, 40.0),  # u, v, w
-    st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),  # p, q, r
-    st.floats(5.0, 30.0), st.floats(-0.5, 0.5), st.floats(-0.3, 0.3),  # Omega, beta, zeta
-    st.floats(-20.0, 30.0), st.floats(-0.2, 0.4), st.sampled_from([0, 1, 2]),  # v0, collective, mode
+    st.floats(-80.0, 80.0),
+    st.floats(-30.0, 30.0),
+    st.floats(-40.0, 40.0),  # u, v, w
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),  # p, q, r
+    st.floats(5.0, 30.0),
+    st.floats(-0.5, 0.5),
+    st.floats(-0.3, 0.3),  # Omega, beta, zeta
+    st.floats(-20.0, 30.0),
+    st.floats(-0.2, 0.4),
+    st.sampled_from([0, 1, 2]),  # v0, collective, mode
 )
-def test_right_hand_side_is_finite_everywhere_in_the_state_box(model, u, v, w, p, q, r, om, beta, zeta, v0, coll,
-                                                               mode):
+def test_right_hand_side_is_finite_everywhere_in_the_state_box(model, u, v, w, p, q, r, om, beta, zeta, v0, coll, mode):
     # property: no NaN anywhere in the autorotation state box (house rule 9): stalled, reverse flow,
     # vortex ring, windmill brake, low rotor speed, large flapping
     lay = model.layout
     x = np.zeros(lay.size)
-    x[State.Q0:State.Q3 + 1] = (0.9, 0.1, -0.3, 0.2)
-    x[State.U:State.R + 1] = (u, v, w, p, q, r)
+    x[State.Q0 : State.Q3 + 1] = (0.9, 0.1, -0.3, 0.2)
+    x[State.U : State.R + 1] = (u, v, w, p, q, r)
     x[State.OMEGA] = om
     x[State.INFLOW_0] = v0
     x[lay.beta] = beta
@@ -156,18 +175,49 @@ def test_right_hand_side_is_finite_everywhere_in_the_state_box(model, u, v, w, p
 
 @pytest.mark.slow
 @pytest.mark.parametrize("speed", [0.0, 10.0, 20.0, 30.0, 40.0])
-def test_no_nan_through_a_10_s_power_off_descent(vehicle, speed):
+def test_no_nan_through_a_10_s_power_off_descent(model, trims, speed):
     # spec issue 5: robust over the autorotation envelope -- from trim at 0-40 m/s through a 10 s power-off
     # descent, both with all controls frozen and with the collective lowered 6 deg over 1 s (the pilot's
     # entry into autorotation), the state stays finite
+    tr = trims(speed) if speed in (0.0, 10.0, 20.0) else trim_level_flight(model, speed)
+    assert tr.converged
+    sim = Simulator(model)
+    x0 = initial_state(model, tr, 3000.0)
     sched = ControlSchedule(times=(0.0, 1.0), values=((0, 0, 0, 0), (-math.radians(6.0), 0, 0, 0)))
     lowest = {}
-    for name, controls in (("frozen", "frozen"), ("lowered", sched)):
-        res = run_open_loop(vehicle, speed, 10.0, controls, height_m=3000.0)
-        hist = res.history
+    for name, ctrl in (
+        ("frozen", lambda t, x, u, _u=tr.controls: _u),
+        ("lowered", lambda t, x, u, _s=sched, _u=tr.controls: _s(t, x, _u)),
+    ):
+        hist = sim.run(x0, ctrl, 10.0, u0=tr.controls)
         assert hist.status is SimStatus.COMPLETED, (speed, name, hist.status)
         assert np.all(np.isfinite(hist.x)) and np.all(np.isfinite(hist.outputs))
-        assert res.sim_time_s == pytest.approx(10.0)
-        lowest[name] = res.min_rotor_pct
+        assert hist.t[-1] == pytest.approx(10.0)
+        lowest[name] = float(np.min(hist.rotor_fraction))
     # lowering the collective is what saves the rotor speed
     assert lowest["lowered"] > lowest["frozen"]
+
+
+@pytest.mark.parametrize("speed", [0.0, 20.0])
+def test_trim_is_held_and_controls_act_with_the_right_sign(model, trims, speed):
+    # the governed aircraft released at its trim stays there; a 1 deg step of each control gives the
+    # classical first response (Padfield ch. 2): collective -> climb and nose-right yaw (torque reaction
+    # of the counter-clockwise rotor); theta_1c > 0 -> roll left; theta_1s > 0 (aft) -> pitch up;
+    # pedal -> nose left
+    tr = trims(speed)
+    sim = Simulator(model)
+    x0 = initial_state(model, tr, 500.0)
+    hold = sim.run(x0, lambda t, x, u, _u=tr.controls: _u, 2.0, u0=tr.controls, mode=Mode.ENGINE_ON)
+    assert np.max(np.abs(np.degrees(hold.x[:, State.P : State.R + 1]))) < 0.05
+    assert np.max(np.abs(hold.earth_velocity[:, 2])) < 0.02
+    resp = {}
+    for k in range(4):
+        du = np.zeros(4)
+        du[k] = math.radians(1.0)
+        h = sim.run(x0, lambda t, x, u, _u=tr.controls + du: _u, 0.3, u0=tr.controls, mode=Mode.ENGINE_ON)
+        resp[k] = (np.degrees(h.x[-1, State.P : State.R + 1]), h.earth_velocity[-1, 2])
+    (_, _, r), vz = resp[0]
+    assert vz < -0.3 and r > 0.2
+    assert resp[1][0][0] < -1.0
+    assert resp[2][0][1] > 0.5
+    assert resp[3][0][2] < -0.5

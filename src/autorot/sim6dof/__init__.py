@@ -8,6 +8,7 @@ Public API (everything else is internal):
 * :func:`trim_level_flight` / :class:`TrimConfig` / :class:`TrimResult` / :class:`TrimStatus`.
 * :class:`Simulator` / :class:`SimConfig` / :class:`TimeHistory` / :class:`SimStatus`,
   controllers :class:`FrozenControls` and :class:`ControlSchedule`, :class:`TouchdownState`.
+* State helpers :func:`euler_angles`, :func:`earth_velocity`, :func:`lowest_wheel_height`.
 * Named indices :class:`State`, :class:`Control`, :class:`Output`, :class:`Mode`, :class:`StateLayout`.
 * :func:`load_naca0012` -- the airfoil table.
 """
@@ -32,6 +33,9 @@ from .simulator import SimStatus as SimStatus  # noqa: E402
 from .simulator import Simulator as Simulator  # noqa: E402
 from .simulator import TimeHistory as TimeHistory  # noqa: E402
 from .simulator import TouchdownState as TouchdownState  # noqa: E402
+from .simulator import earth_velocity as earth_velocity  # noqa: E402
+from .simulator import euler_angles as euler_angles  # noqa: E402
+from .simulator import lowest_wheel_height as lowest_wheel_height  # noqa: E402
 from .state import Control as Control  # noqa: E402
 from .state import Mode as Mode  # noqa: E402
 from .state import Output as Output  # noqa: E402
@@ -62,8 +66,11 @@ __all__ = [
     "TrimConfig",
     "TrimResult",
     "TrimStatus",
+    "earth_velocity",
+    "euler_angles",
     "initial_state",
     "load_naca0012",
+    "lowest_wheel_height",
     "run_open_loop",
     "trim_level_flight",
 ]

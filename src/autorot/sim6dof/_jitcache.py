@@ -3,9 +3,10 @@
 numba (``cache=True``) re-validates a cached function against the modification time of *its own*
 source file only; a compiled caller such as :func:`autorot.sim6dof.dynamics.rhs` inlines callees from
 other modules (blades, inflow, airfoil, ...), so editing a callee would silently keep running the old
-machine code. On import of :mod:`autorot.sim6dof` this module hashes every source file of the
-package and, when the hash differs from the one stored beside the cache, removes this package's
-cache files (``*.nbi``, ``*.nbc``) so that everything is recompiled once.
+machine code. On import of :mod:`autorot.sim6dof` this module hashes the sources of the compiled
+modules (``COMPILED_SOURCES``; a test checks the list is complete) and, when the hash differs from
+the one stored beside the cache, removes this package's cache files (``*.nbi``, ``*.nbc``) so that
+everything is recompiled once.
 """
 
 from __future__ import annotations
@@ -16,14 +17,20 @@ from pathlib import Path
 import numba
 
 _HASH_FILE = "_sim6dof_sources.sha256"
+# modules with compiled functions, or whose constants (IntEnum indices) compiled code bakes in
+COMPILED_SOURCES = (
+    "airfoil.py", "airframe.py", "blades.py", "dynamics.py", "helicopter.py", "inflow.py", "multibody.py",
+    "rigid_body.py", "state.py", "tail_rotor.py",
+)  # fmt: skip
 
 
 def source_hash(package_dir: Path) -> str:
-    """SHA-256 of the package's ``.py`` sources and the numba version."""
+    """SHA-256 of the compiled modules' sources and the numba version."""
     h = hashlib.sha256(numba.__version__.encode())
-    for p in sorted(package_dir.glob("*.py")):
-        h.update(p.name.encode())
-        h.update(p.read_bytes())
+    for name in COMPILED_SOURCES:
+        p = package_dir / name
+        h.update(name.encode())
+        h.update(p.read_bytes() if p.is_file() else b"")
     return h.hexdigest()
 
 

@@ -166,8 +166,16 @@ class AirfoilTable:
         a, m = np.broadcast_arrays(np.asarray(alpha, dtype=np.float64), np.asarray(mach, dtype=np.float64))
         cl = np.empty(a.shape)
         cd = np.empty(a.shape)
-        _cl_cd_array(a.ravel(), m.ravel(), self.step, self.cl, self.cd, self.compressibility_params,
-                     cl.reshape(-1), cd.reshape(-1))
+        _cl_cd_array(
+            a.ravel(),
+            m.ravel(),
+            self.step,
+            self.cl,
+            self.cd,
+            self.compressibility_params,
+            cl.reshape(-1),
+            cd.reshape(-1),
+        )
         return cl, cd
 
 
@@ -219,8 +227,9 @@ def _parse_table(text: str, source: str, comp: CompressibilityModel, step_deg: f
 
 
 @njit(cache=True, fastmath=False)
-def cl_cd_scalar(alpha: float, mach: float, step: float, tcl: np.ndarray, tcd: np.ndarray,
-                 cp: np.ndarray) -> tuple[float, float]:
+def cl_cd_scalar(
+    alpha: float, mach: float, step: float, tcl: np.ndarray, tcd: np.ndarray, cp: np.ndarray
+) -> tuple[float, float]:
     """Compiled scalar look-up: ``(cl, cd)`` at ``alpha`` (rad, any value) and Mach ``mach``."""
     a = alpha - 2.0 * math.pi * math.floor((alpha + math.pi) / (2.0 * math.pi))
     s = 1.0
@@ -251,8 +260,8 @@ def cl_cd_scalar(alpha: float, mach: float, step: float, tcl: np.ndarray, tcd: n
         beta = math.sqrt(1.0 - m * m)
         cl = cl * (1.0 + (1.0 / beta - 1.0) * w)
         nb = int(cp[_C_NCLMAX])
-        mm = cp[_C_FIRST:_C_FIRST + nb]
-        cm = cp[_C_FIRST + nb:_C_FIRST + 2 * nb]
+        mm = cp[_C_FIRST : _C_FIRST + nb]
+        cm = cp[_C_FIRST + nb : _C_FIRST + 2 * nb]
         if m <= mm[0]:
             clmax = cm[0]
         elif m >= mm[nb - 1]:

@@ -47,8 +47,7 @@ def _plate(vx, vn, q_area, slope, cd0):
 
 
 @njit(cache=True)
-def airframe_loads(vb, wb, rho, f_area, s_lift, s_side, ht_area, ht_slope, ht_pos, vt_area, vt_slope,
-                   vt_pos, cd0_tail):
+def airframe_loads(vb, wb, rho, f_area, s_lift, s_side, ht_area, ht_slope, ht_pos, vt_area, vt_slope, vt_pos, cd0_tail):
     """Aerodynamic force and moment about the body origin (CG), body axes (N, N m).
 
     Parameters

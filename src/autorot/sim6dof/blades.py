@@ -75,8 +75,31 @@ def element_layout(radius: float, hinge: float, root: float, tip_loss: float, n:
 
 
 @njit(cache=True)
-def blade_loads(e_sb, p_hinge, v_b, psi_k, theta0, theta1c, theta1s, v0, vs, vc,
-                rho, a_sound, radius, hinge, chord, twist, ex, edx, elift, fstep, tcl, tcd, cp):
+def blade_loads(
+    e_sb,
+    p_hinge,
+    v_b,
+    psi_k,
+    theta0,
+    theta1c,
+    theta1s,
+    v0,
+    vs,
+    vc,
+    rho,
+    a_sound,
+    radius,
+    hinge,
+    chord,
+    twist,
+    ex,
+    edx,
+    elift,
+    fstep,
+    tcl,
+    tcd,
+    cp,
+):
     """Aerodynamic loads of one blade.
 
     Parameters

@@ -8,8 +8,13 @@ held fuselage) according to the :class:`~autorot.sim6dof.state.Mode`. The fixed-
 (one control value per step, zero-order hold) renormalises the quaternion after each step.
 
 ``m`` is the tuple :meth:`HelicopterModel.args() <autorot.sim6dof.helicopter.HelicopterModel.args>`.
-The profile (``benchmarks/sim6dof.py``) showed the pure-Python/numpy form of this function spends
-> 95 % of its time in interpreter overhead of ~10^3 small-array operations per call, hence numba.
+
+Why compiled (design.md rule 11, measured by ``benchmarks/sim6dof.py``): run interpreted
+(``NUMBA_DISABLE_JIT=1``) one evaluation takes ~2.5 ms -- ~1400 Python-level calls, the per-element
+airfoil look-ups, the blade loops and the sequential tree recursions (RNEA/CRBA over 10 bodies cannot
+be vectorised across bodies) -- i.e. ~27 s for 10 s of flight; the budget is 5 s / 11 280 evaluations
+= 0.44 ms per evaluation, below the cost of the ~600 small numpy calls of the tree algorithms alone.
+Compiled, one evaluation takes ~60 us (10 s of flight in ~0.6 s).
 """
 
 from __future__ import annotations
@@ -100,8 +105,7 @@ def rhs(x, u, mode, m):
     x_dot : (n,)
     out : (Output.SIZE,)  diagnostic outputs (:class:`~autorot.sim6dof.state.Output`).
     """
-    (P, parent, axis, xt_e, xt_r, inertia, ex, edx, elift, tr_r, tr_dr, tr_cos, tr_sin, fstep, tcl, tcd,
-     cp) = m
+    (P, parent, axis, xt_e, xt_r, inertia, ex, edx, elift, tr_r, tr_dr, tr_cos, tr_sin, fstep, tcl, tcd, cp) = m
     nb = int(P[Param.NB])
     nbod = parent.shape[0]
     ndof = 6 + nbod - 1
@@ -110,10 +114,10 @@ def rhs(x, u, mode, m):
     aero = P[Param.AERO] != 0.0
     out = np.zeros(_NOUT)
 
-    q = quat_normalize(x[State.Q0:State.Q3 + 1].copy())
+    q = quat_normalize(x[State.Q0 : State.Q3 + 1].copy())
     c_eb = quat_to_dcm(q)
-    vb = x[State.U:State.W + 1].copy()
-    wb = x[State.P:State.R + 1].copy()
+    vb = x[State.U : State.W + 1].copy()
+    wb = x[State.P : State.R + 1].copy()
     v0 = np.empty(6)
     v0[:3] = wb
     v0[3:] = vb
@@ -145,7 +149,7 @@ def rhs(x, u, mode, m):
     th1c = u[1]
     th1s = u[2]
     pedal = u[3]
-    vin = x[State.INFLOW_0:State.INFLOW_C + 1].copy()
+    vin = x[State.INFLOW_0 : State.INFLOW_C + 1].copy()
     e_j = rotation_about(axis[1], psi).T  # S -> hub coordinates
     vhub_s = e_j.T @ vel[1][3:]
     vx_hub = math.sqrt(vhub_s[0] ** 2 + vhub_s[1] ** 2)
@@ -162,9 +166,31 @@ def rhs(x, u, mode, m):
             e_sb = e[bl] @ e[fl] @ e_j
             p_hinge = e_j.T @ r[fl]
             psi_k = psi + 2.0 * math.pi * k / nb
-            fk, sk = blade_loads(e_sb, p_hinge, vel[bl], psi_k, th0, th1c, th1s, vin[0], vin[1], vin[2],
-                                 rho, P[Param.A_SOUND], radius, P[Param.E], P[Param.CHORD], P[Param.TWIST],
-                                 ex, edx, elift, fstep, tcl, tcd, cp)
+            fk, sk = blade_loads(
+                e_sb,
+                p_hinge,
+                vel[bl],
+                psi_k,
+                th0,
+                th1c,
+                th1s,
+                vin[0],
+                vin[1],
+                vin[2],
+                rho,
+                P[Param.A_SOUND],
+                radius,
+                P[Param.E],
+                P[Param.CHORD],
+                P[Param.TWIST],
+                ex,
+                edx,
+                elift,
+                fstep,
+                tcl,
+                tcd,
+                cp,
+            )
             fext[bl] += fk
             thrust += sk[0]
             ms += sk[1]
@@ -172,8 +198,9 @@ def rhs(x, u, mode, m):
             qrot += sk[3]
             alpha_mean += sk[4] / nb
     area = math.pi * radius * radius
-    v1, vm, chi = mass_flow(vin[0], thrust, vx_hub, vc_hub, rho, area, P[Param.KAPPA], P[Param.VRS] != 0.0,
-                            P[Param.V_FLOOR])
+    v1, vm, chi = mass_flow(
+        vin[0], thrust, vx_hub, vc_hub, rho, area, P[Param.KAPPA], P[Param.VRS] != 0.0, P[Param.V_FLOOR]
+    )
     forcing = np.array([thrust, ms / radius, mc / radius])
     vin_dot = inflow_derivative(vin, forcing, v1, vm, chi, rho, area, radius)
 
@@ -187,18 +214,48 @@ def rhs(x, u, mode, m):
     if aero:
         v_trhub = vb + np.cross(wb, r_tr)
         ftr, tr_thrust, tr_torque, vtr_dot = tail_rotor_loads(
-            v_trhub, omega_tr, pedal, x[State.INFLOW_TR], rho, P[Param.A_SOUND], P[Param.TR_R],
-            P[Param.TR_CHORD], P[Param.TR_NB], P[Param.TR_TWIST], P[Param.TIP_LOSS], tr_r, tr_dr, tr_cos,
-            tr_sin, fstep, tcl, tcd, cp, P[Param.V_FLOOR])
+            v_trhub,
+            omega_tr,
+            pedal,
+            x[State.INFLOW_TR],
+            rho,
+            P[Param.A_SOUND],
+            P[Param.TR_R],
+            P[Param.TR_CHORD],
+            P[Param.TR_NB],
+            P[Param.TR_TWIST],
+            P[Param.TIP_LOSS],
+            tr_r,
+            tr_dr,
+            tr_cos,
+            tr_sin,
+            fstep,
+            tcl,
+            tcd,
+            cp,
+            P[Param.V_FLOOR],
+        )
         fext[0, :3] += np.cross(r_tr, ftr)
         fext[0, 1] -= tr_torque  # shaft torque reaction about the tail-rotor axis (+y)
         fext[0, 3:] += ftr
         tau[6] -= P[Param.TR_GEAR] * tr_torque  # the main rotor drives the tail rotor
         ht = np.array([P[Param.HT_X], P[Param.HT_Y], P[Param.HT_Z]])
         vt = np.array([P[Param.VT_X], P[Param.VT_Y], P[Param.VT_Z]])
-        faf, maf = airframe_loads(vb, wb, rho, P[Param.F_AREA], P[Param.S_LIFT], P[Param.S_SIDE],
-                                  P[Param.HT_AREA], P[Param.HT_SLOPE], ht, P[Param.VT_AREA], P[Param.VT_SLOPE],
-                                  vt, P[Param.TAIL_CD0])
+        faf, maf = airframe_loads(
+            vb,
+            wb,
+            rho,
+            P[Param.F_AREA],
+            P[Param.S_LIFT],
+            P[Param.S_SIDE],
+            P[Param.HT_AREA],
+            P[Param.HT_SLOPE],
+            ht,
+            P[Param.VT_AREA],
+            P[Param.VT_SLOPE],
+            vt,
+            P[Param.TAIL_CD0],
+        )
         fext[0, :3] += maf
         fext[0, 3:] += faf
 
@@ -232,13 +289,13 @@ def rhs(x, u, mode, m):
             out[Output.FREE_PDOT + c] = qdd[c]
 
     xd = np.zeros(x.shape[0])
-    xd[State.X:State.Z + 1] = c_eb @ vb
-    xd[State.Q0:State.Q3 + 1] = quat_derivative(q, wb)
-    xd[State.P:State.R + 1] = qdd[0:3]
-    xd[State.U:State.W + 1] = qdd[3:6]
+    xd[State.X : State.Z + 1] = c_eb @ vb
+    xd[State.Q0 : State.Q3 + 1] = quat_derivative(q, wb)
+    xd[State.P : State.R + 1] = qdd[0:3]
+    xd[State.U : State.W + 1] = qdd[3:6]
     xd[State.PSI] = omega
     xd[State.OMEGA] = qdd[6]
-    xd[State.INFLOW_0:State.INFLOW_C + 1] = vin_dot
+    xd[State.INFLOW_0 : State.INFLOW_C + 1] = vin_dot
     xd[State.INFLOW_TR] = vtr_dot
     for k in range(nb):
         xd[_B0 + k] = x[_B0 + 2 * nb + k]
@@ -271,7 +328,7 @@ def rk4_step(x, u, dt, mode, m):
     k3, _ = rhs(x + 0.5 * dt * k2, u, mode, m)
     k4, _ = rhs(x + dt * k3, u, mode, m)
     xn = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    xn[State.Q0:State.Q3 + 1] = quat_normalize(xn[State.Q0:State.Q3 + 1].copy())
+    xn[State.Q0 : State.Q3 + 1] = quat_normalize(xn[State.Q0 : State.Q3 + 1].copy())
     return xn, out
 
 
@@ -297,20 +354,19 @@ def mechanics(x, m):
     Returns ``(T, V, momentum)`` with ``momentum = (angular about the earth origin (3); linear (3))``,
     kg m^2/s and kg m/s; used by the conservation tests.
     """
-    (P, parent, axis, xt_e, xt_r, inertia, ex, edx, elift, tr_r, tr_dr, tr_cos, tr_sin, fstep, tcl, tcd,
-     cp) = m
+    (P, parent, axis, xt_e, xt_r, inertia, ex, edx, elift, tr_r, tr_dr, tr_cos, tr_sin, fstep, tcl, tcd, cp) = m
     nb = int(P[Param.NB])
-    q = quat_normalize(x[State.Q0:State.Q3 + 1].copy())
+    q = quat_normalize(x[State.Q0 : State.Q3 + 1].copy())
     c_eb = quat_to_dcm(q)
     v0 = np.empty(6)
-    v0[:3] = x[State.P:State.R + 1]
-    v0[3:] = x[State.U:State.W + 1]
+    v0[:3] = x[State.P : State.R + 1]
+    v0[3:] = x[State.U : State.W + 1]
     qj, qdj = _joint_vectors(x, nb)
     e, r = tree_transforms(qj, parent, axis, xt_e, xt_r)
     vel = tree_velocities(v0, qdj, parent, axis, e, r)
     ke = tree_kinetic_energy(vel, inertia)
     hb = tree_momentum(vel, parent, e, r, inertia)
-    pos = x[State.X:State.Z + 1]
+    pos = x[State.X : State.Z + 1]
     lin = c_eb @ hb[3:]
     ang = c_eb @ hb[:3] + np.cross(pos, lin)
     # potential: -sum m_i g z_i (z down), with each body's centre of mass in earth axes

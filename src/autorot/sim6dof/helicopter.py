@@ -19,7 +19,7 @@ modelling choices (element counts, switches for the component tests, numerical f
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
@@ -157,7 +157,7 @@ class HelicopterModel:
     tr_sin: np.ndarray
     airfoil: AirfoilTable
     gear: np.ndarray
-    flap_inertia: float = field(default=0.0)
+    flap_inertia: float
 
     @classmethod
     def from_vehicle(cls, vehicle: Vehicle, config: ModelConfig | None = None) -> HelicopterModel:
@@ -188,8 +188,9 @@ class HelicopterModel:
         r_hub = np.array([-v.hub_aft_of_cg, 0.0, -v.hub_height_above_cg])
         tau = v.shaft_tilt
         # shaft frame S: x aft, y starboard, z up the (forward-tilted) shaft; rows = S axes in body axes
-        xt_e[1] = np.array([[-math.cos(tau), 0.0, -math.sin(tau)], [0.0, 1.0, 0.0],
-                            [math.sin(tau), 0.0, -math.cos(tau)]])
+        xt_e[1] = np.array(
+            [[-math.cos(tau), 0.0, -math.sin(tau)], [0.0, 1.0, 0.0], [math.sin(tau), 0.0, -math.cos(tau)]]
+        )
         xt_r[1] = r_hub
         axis[1] = (0.0, 0.0, 1.0)
         parent[1] = 0
@@ -198,8 +199,7 @@ class HelicopterModel:
         chord = v.blade_chord
         i_chord = m_b * chord**2 / 12.0
         i_rod = i_beta - m_b * x_cg**2
-        blade_inertia = spatial_inertia(m_b, np.array([x_cg, 0.0, 0.0]),
-                                        np.diag([i_chord, i_rod, i_rod + i_chord]))
+        blade_inertia = spatial_inertia(m_b, np.array([x_cg, 0.0, 0.0]), np.diag([i_chord, i_rod, i_rod + i_chord]))
         for k in range(nb):
             f, b = 2 + 2 * k, 3 + 2 * k
             ang = 2.0 * math.pi * k / nb
@@ -260,17 +260,49 @@ class HelicopterModel:
         p[Param.AERO] = 1.0 if cfg.aerodynamics else 0.0
         p[Param.GRAVITY] = 1.0 if cfg.gravity else 0.0
         return cls(
-            vehicle=v, config=cfg, layout=lay, params=p, parent=parent, axis=axis, xt_e=xt_e, xt_r=xt_r,
-            inertia=inertia, ex=ex, edx=edx, elift=elift, tr_r=tr_r, tr_dr=tr_dr,
-            tr_cos=np.cos(psi), tr_sin=np.sin(psi), airfoil=foil, gear=gear_points(v), flap_inertia=i_beta,
+            vehicle=v,
+            config=cfg,
+            layout=lay,
+            params=p,
+            parent=parent,
+            axis=axis,
+            xt_e=xt_e,
+            xt_r=xt_r,
+            inertia=inertia,
+            ex=ex,
+            edx=edx,
+            elift=elift,
+            tr_r=tr_r,
+            tr_dr=tr_dr,
+            tr_cos=np.cos(psi),
+            tr_sin=np.sin(psi),
+            airfoil=foil,
+            gear=gear_points(v),
+            flap_inertia=i_beta,
         )
 
     def args(self) -> tuple:
         """The tuple of arrays the compiled functions of :mod:`autorot.sim6dof.dynamics` take."""
         f = self.airfoil
-        return (self.params, self.parent, self.axis, self.xt_e, self.xt_r, self.inertia, self.ex, self.edx,
-                self.elift, self.tr_r, self.tr_dr, self.tr_cos, self.tr_sin, f.step, f.cl, f.cd,
-                f.compressibility_params)
+        return (
+            self.params,
+            self.parent,
+            self.axis,
+            self.xt_e,
+            self.xt_r,
+            self.inertia,
+            self.ex,
+            self.edx,
+            self.elift,
+            self.tr_r,
+            self.tr_dr,
+            self.tr_cos,
+            self.tr_sin,
+            f.step,
+            f.cl,
+            f.cd,
+            f.compressibility_params,
+        )
 
     @property
     def lock_number(self) -> float:

@@ -188,8 +188,9 @@ def l_matrix(chi: float, v1: float, vm: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def mass_flow(v0: float, thrust: float, vx: float, vc: float, rho: float, area: float, kappa: float,
-              vrs: bool, v_floor: float) -> tuple[float, float, float]:
+def mass_flow(
+    v0: float, thrust: float, vx: float, vc: float, rho: float, area: float, kappa: float, vrs: bool, v_floor: float
+) -> tuple[float, float, float]:
     """Mass-flow velocities and wake skew ``(V_1, V_m, chi)`` (m/s, m/s, rad).
 
     Parameters
@@ -232,8 +233,9 @@ def mass_flow(v0: float, thrust: float, vx: float, vc: float, rho: float, area: 
 
 
 @njit(cache=True)
-def inflow_derivative(v: np.ndarray, forcing: np.ndarray, v1: float, vm: float, chi: float,
-                      rho: float, area: float, radius: float) -> np.ndarray:
+def inflow_derivative(
+    v: np.ndarray, forcing: np.ndarray, v1: float, vm: float, chi: float, rho: float, area: float, radius: float
+) -> np.ndarray:
     """Time derivative of the induced-velocity states ``(v0, vs, vc)`` (m/s^2).
 
     ``forcing = (T, M_s/R, M_c/R)`` in N (M_s: aerodynamic moment of the lift about the shaft-frame
@@ -248,7 +250,6 @@ def inflow_derivative(v: np.ndarray, forcing: np.ndarray, v1: float, vm: float, 
     return out
 
 
-def quasi_steady_inflow(forcing: np.ndarray, v1: float, vm: float, chi: float, rho: float,
-                        area: float) -> np.ndarray:
+def quasi_steady_inflow(forcing: np.ndarray, v1: float, vm: float, chi: float, rho: float, area: float) -> np.ndarray:
     """Steady state ``v = L F / (rho A)`` of :func:`inflow_derivative` for fixed mass flows (m/s)."""
     return l_matrix(chi, v1, vm) @ (np.asarray(forcing, dtype=np.float64) / (rho * area))

@@ -105,8 +105,9 @@ def euler_from_quat(q: np.ndarray) -> tuple[float, float, float]:
     return phi, theta, psi
 
 
-def rigid_body_derivative(x: np.ndarray, force: np.ndarray, moment: np.ndarray, mass: float,
-                          inertia: np.ndarray) -> np.ndarray:
+def rigid_body_derivative(
+    x: np.ndarray, force: np.ndarray, moment: np.ndarray, mass: float, inertia: np.ndarray
+) -> np.ndarray:
     """Time derivative of the 13-element rigid-body state, vectorised over leading axes.
 
     Parameters

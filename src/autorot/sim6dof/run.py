@@ -3,9 +3,11 @@
 Examples
 --------
 >>> from autorot import load_vehicle
->>> res = run_open_loop(load_vehicle("s58"), speed_mps=20.0, duration_s=0.05)   # doctest: +SKIP
->>> sorted(res.to_dict())                                                          # doctest: +SKIP
+>>> res = run_open_loop(load_vehicle("s58"), speed_mps=20.0, duration_s=0.05)
+>>> sorted(res.to_dict())
 ['duration_s', 'final_state', 'min_rotor_pct', 'sim_time_s', 'speed_mps', 'touchdown', 'wall_time_s']
+>>> 90.0 < res.min_rotor_pct < 100.0 and res.touchdown is None
+True
 """
 
 from __future__ import annotations
@@ -109,10 +111,17 @@ def initial_state(model: HelicopterModel, trim: TrimResult, height_m: float) -> 
     return x
 
 
-def run_open_loop(vehicle: Vehicle, speed_mps: float, duration_s: float = 10.0,
-                  controls: str | ControlSchedule | Controller = "frozen", *, height_m: float = 1000.0,
-                  model_config: ModelConfig | None = None, trim_config: TrimConfig | None = None,
-                  sim_config: SimConfig | None = None) -> SimResult:
+def run_open_loop(
+    vehicle: Vehicle,
+    speed_mps: float,
+    duration_s: float = 10.0,
+    controls: str | ControlSchedule | Controller = "frozen",
+    *,
+    height_m: float = 1000.0,
+    model_config: ModelConfig | None = None,
+    trim_config: TrimConfig | None = None,
+    sim_config: SimConfig | None = None,
+) -> SimResult:
     """Trim in power-on level flight at ``speed_mps``, cut the engine at t = 0 and fly open loop.
 
     Parameters
@@ -162,7 +171,7 @@ def run_open_loop(vehicle: Vehicle, speed_mps: float, duration_s: float = 10.0,
     x0 = initial_state(model, trim, float(height_m))
     u_trim = trim.controls.copy()
     if isinstance(controls, str):
-        ctrl: Controller = FrozenControls(tuple(float(v) for v in u_trim))
+        ctrl: Controller = FrozenControls(u=tuple(float(v) for v in u_trim))
     elif isinstance(controls, ControlSchedule):
         sched = controls
 
@@ -173,5 +182,12 @@ def run_open_loop(vehicle: Vehicle, speed_mps: float, duration_s: float = 10.0,
     t2 = wall_clock()
     hist = sim.run(x0, ctrl, float(duration_s), u0=u_trim, mode=Mode.ENGINE_OFF)
     t3 = wall_clock()
-    return SimResult(speed_mps=float(speed_mps), duration_s=float(duration_s), trim=trim, history=hist,
-                     sim_time_s=float(hist.t[-1]), wall_time_s=t3 - t2, trim_time_s=t1 - t0)
+    return SimResult(
+        speed_mps=float(speed_mps),
+        duration_s=float(duration_s),
+        trim=trim,
+        history=hist,
+        sim_time_s=float(hist.t[-1]),
+        wall_time_s=t3 - t2,
+        trim_time_s=t1 - t0,
+    )

@@ -42,6 +42,8 @@ __all__ = [
     "TouchdownState",
     "TimeHistory",
     "Simulator",
+    "euler_angles",
+    "earth_velocity",
     "lowest_wheel_height",
     "vehicle_hash",
 ]
@@ -85,11 +87,16 @@ class SimConfig:
             raise ValueError("record_every must be >= 1")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FrozenControls:
     """Controller holding the controls ``u`` (rad, length 4) for the whole run."""
 
     u: tuple[float, float, float, float]
+
+    def __post_init__(self) -> None:
+        v = np.asarray(self.u, dtype=np.float64)
+        if v.shape != (4,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"controls {self.u!r}: need 4 finite angles in rad (collective, 1c, 1s, pedal)")
 
     def __call__(self, t: float, x: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         return np.asarray(self.u, dtype=np.float64)
@@ -166,9 +173,20 @@ def vehicle_hash(vehicle) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def euler_angles(x: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch and yaw (rad, 3-2-1) of state ``x``."""
+    return euler_from_quat(x[State.Q0 : State.Q3 + 1])
+
+
+def earth_velocity(x: np.ndarray) -> np.ndarray:
+    """Earth-axis velocity (north, east, down; m/s) of state ``x``."""
+    c = quat_to_dcm(quat_normalize(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1], dtype=np.float64)))
+    return c @ x[State.U : State.W + 1]
+
+
 def lowest_wheel_height(x: np.ndarray, gear: np.ndarray) -> float:
     """Height of the lowest wheel contact point above the ground (z = 0), m."""
-    q = quat_normalize(np.ascontiguousarray(x[State.Q0:State.Q3 + 1]))
+    q = quat_normalize(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
     c = quat_to_dcm(q)
     z = x[State.Z] + gear @ c[2, :]
     return float(-np.max(z))
@@ -176,15 +194,36 @@ def lowest_wheel_height(x: np.ndarray, gear: np.ndarray) -> float:
 
 _CSV_COLUMNS = (
     ("t_s", None),
-    ("x_m", None), ("y_m", None), ("height_m", None),
-    ("vxb_mps", None), ("vyb_mps", None), ("vzb_mps", None), ("vx_mps", None), ("vy_mps", None), ("vz_mps", None),
-    ("phi_deg", None), ("theta_deg", None), ("psi_deg", None),
-    ("p_degps", None), ("q_degps", None), ("r_degps", None),
-    ("rotor_rpm", None), ("rotor_pct", None),
-    ("collective_deg", None), ("lateral_cyclic_deg", None), ("longitudinal_cyclic_deg", None), ("pedal_deg", None),
-    ("inflow_v0_mps", None), ("inflow_vs_mps", None), ("inflow_vc_mps", None),
-    ("beta1_deg", None), ("zeta1_deg", None),
-    ("thrust_n", None), ("rotor_torque_nm", None), ("rotor_power_kw", None), ("tail_rotor_thrust_n", None),
+    ("x_m", None),
+    ("y_m", None),
+    ("height_m", None),
+    ("vxb_mps", None),
+    ("vyb_mps", None),
+    ("vzb_mps", None),
+    ("vx_mps", None),
+    ("vy_mps", None),
+    ("vz_mps", None),
+    ("phi_deg", None),
+    ("theta_deg", None),
+    ("psi_deg", None),
+    ("p_degps", None),
+    ("q_degps", None),
+    ("r_degps", None),
+    ("rotor_rpm", None),
+    ("rotor_pct", None),
+    ("collective_deg", None),
+    ("lateral_cyclic_deg", None),
+    ("longitudinal_cyclic_deg", None),
+    ("pedal_deg", None),
+    ("inflow_v0_mps", None),
+    ("inflow_vs_mps", None),
+    ("inflow_vc_mps", None),
+    ("beta1_deg", None),
+    ("zeta1_deg", None),
+    ("thrust_n", None),
+    ("rotor_torque_nm", None),
+    ("rotor_power_kw", None),
+    ("tail_rotor_thrust_n", None),
     ("tail_rotor_power_kw", None),
 )
 
@@ -227,7 +266,7 @@ class TimeHistory:
         """Mean blade speed about the shaft over Omega_0, ``(Omega - mean lag rate) / Omega_0`` (1)."""
         nb = (self.x.shape[1] - int(State.BLADES)) // 4
         b = int(State.BLADES) + 3 * nb
-        return (self.x[:, State.OMEGA] - self.x[:, b:b + nb].mean(axis=1)) / self.rotor_speed_nominal
+        return (self.x[:, State.OMEGA] - self.x[:, b : b + nb].mean(axis=1)) / self.rotor_speed_nominal
 
     @property
     def height(self) -> np.ndarray:
@@ -237,23 +276,23 @@ class TimeHistory:
     @property
     def euler(self) -> np.ndarray:
         """(n, 3) roll, pitch, yaw, rad."""
-        return np.array([euler_from_quat(xk[State.Q0:State.Q3 + 1]) for xk in self.x])
+        return np.array([euler_from_quat(xk[State.Q0 : State.Q3 + 1]) for xk in self.x])
 
     @property
     def earth_velocity(self) -> np.ndarray:
         """(n, 3) earth-axis velocity (north, east, down), m/s."""
         out = np.empty((self.x.shape[0], 3))
         for k, xk in enumerate(self.x):
-            c = quat_to_dcm(quat_normalize(np.ascontiguousarray(xk[State.Q0:State.Q3 + 1])))
-            out[k] = c @ xk[State.U:State.W + 1]
+            c = quat_to_dcm(quat_normalize(np.ascontiguousarray(xk[State.Q0 : State.Q3 + 1])))
+            out[k] = c @ xk[State.U : State.W + 1]
         return out
 
     def state_dict(self, k: int = -1) -> dict:
         """Edge-unit description of recorded point ``k`` (deg, %, rpm)."""
         xk = self.x[k]
-        ph, th, ps = euler_from_quat(xk[State.Q0:State.Q3 + 1])
-        c = quat_to_dcm(quat_normalize(np.ascontiguousarray(xk[State.Q0:State.Q3 + 1])))
-        ve = c @ xk[State.U:State.W + 1]
+        ph, th, ps = euler_from_quat(xk[State.Q0 : State.Q3 + 1])
+        c = quat_to_dcm(quat_normalize(np.ascontiguousarray(xk[State.Q0 : State.Q3 + 1])))
+        ve = c @ xk[State.U : State.W + 1]
         om = xk[State.OMEGA]
         return {
             "t_s": float(self.t[k]),
@@ -286,17 +325,36 @@ class TimeHistory:
         om = self.x[:, State.OMEGA]
         cols = [
             self.t,
-            self.x[:, State.X], self.x[:, State.Y], self.height,
-            self.x[:, State.U], self.x[:, State.V], self.x[:, State.W], ve[:, 0], ve[:, 1], ve[:, 2],
-            eul[:, 0], eul[:, 1], eul[:, 2],
-            np.degrees(self.x[:, State.P]), np.degrees(self.x[:, State.Q]), np.degrees(self.x[:, State.R]),
-            om * 30.0 / math.pi, 100.0 * om / self.rotor_speed_nominal,
-            np.degrees(self.u[:, Control.COLLECTIVE]), np.degrees(self.u[:, Control.LATERAL_CYCLIC]),
-            np.degrees(self.u[:, Control.LONGITUDINAL_CYCLIC]), np.degrees(self.u[:, Control.PEDAL]),
-            self.x[:, State.INFLOW_0], self.x[:, State.INFLOW_S], self.x[:, State.INFLOW_C],
-            np.degrees(self.x[:, b0]), np.degrees(self.x[:, b0 + nb]),
-            self.outputs[:, Output.THRUST], self.outputs[:, Output.ROTOR_TORQUE],
-            self.outputs[:, Output.ROTOR_POWER] / 1e3, self.outputs[:, Output.TR_THRUST],
+            self.x[:, State.X],
+            self.x[:, State.Y],
+            self.height,
+            self.x[:, State.U],
+            self.x[:, State.V],
+            self.x[:, State.W],
+            ve[:, 0],
+            ve[:, 1],
+            ve[:, 2],
+            eul[:, 0],
+            eul[:, 1],
+            eul[:, 2],
+            np.degrees(self.x[:, State.P]),
+            np.degrees(self.x[:, State.Q]),
+            np.degrees(self.x[:, State.R]),
+            om * 30.0 / math.pi,
+            100.0 * om / self.rotor_speed_nominal,
+            np.degrees(self.u[:, Control.COLLECTIVE]),
+            np.degrees(self.u[:, Control.LATERAL_CYCLIC]),
+            np.degrees(self.u[:, Control.LONGITUDINAL_CYCLIC]),
+            np.degrees(self.u[:, Control.PEDAL]),
+            self.x[:, State.INFLOW_0],
+            self.x[:, State.INFLOW_S],
+            self.x[:, State.INFLOW_C],
+            np.degrees(self.x[:, b0]),
+            np.degrees(self.x[:, b0 + nb]),
+            self.outputs[:, Output.THRUST],
+            self.outputs[:, Output.ROTOR_TORQUE],
+            self.outputs[:, Output.ROTOR_POWER] / 1e3,
+            self.outputs[:, Output.TR_THRUST],
             self.outputs[:, Output.TR_POWER] / 1e3,
         ]
         data = np.column_stack([np.asarray(c, dtype=np.float64).reshape(n) for c in cols])
@@ -345,11 +403,23 @@ class Simulator:
 
     def step(self, x: np.ndarray, u: np.ndarray, mode: Mode = Mode.ENGINE_OFF) -> tuple[np.ndarray, np.ndarray]:
         """One RK4 step of ``dt`` from state ``x`` with controls ``u`` (rad); returns ``(x_new, outputs)``."""
-        return rk4_step(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(u, dtype=np.float64),
-                        self.dt, int(mode), self._args)
+        return rk4_step(
+            np.ascontiguousarray(x, dtype=np.float64),
+            np.ascontiguousarray(u, dtype=np.float64),
+            self.dt,
+            int(mode),
+            self._args,
+        )
 
-    def run(self, x0: np.ndarray, controller: Controller, duration: float, *, u0: np.ndarray | None = None,
-            mode: Mode = Mode.ENGINE_OFF) -> TimeHistory:
+    def run(
+        self,
+        x0: np.ndarray,
+        controller: Controller,
+        duration: float,
+        *,
+        u0: np.ndarray | None = None,
+        mode: Mode = Mode.ENGINE_OFF,
+    ) -> TimeHistory:
         """Integrate from ``x0`` for ``duration`` seconds (or to touchdown).
 
         Parameters
@@ -389,6 +459,8 @@ class Simulator:
         for i in range(nsteps):
             h = dt if i < nsteps - 1 else duration - t
             u = np.ascontiguousarray(controller(t, x, u_prev), dtype=np.float64)
+            if u.shape != (4,) or not np.all(np.isfinite(u)):
+                raise ValueError(f"controller returned {u!r} at t = {t:.4f} s: need 4 finite angles in rad")
             if h == dt:
                 x_new, out = rk4_step(x, u, dt, imode, args)
             else:
@@ -403,7 +475,7 @@ class Simulator:
             if cfg.stop_at_touchdown and h_new <= 0.0 < h_prev:
                 s = h_prev / (h_prev - h_new)
                 xt = x + s * (x_new - x)
-                xt[State.Q0:State.Q3 + 1] = quat_normalize(np.ascontiguousarray(xt[State.Q0:State.Q3 + 1]))
+                xt[State.Q0 : State.Q3 + 1] = quat_normalize(np.ascontiguousarray(xt[State.Q0 : State.Q3 + 1]))
                 t_td = t + s * h
                 ts[k], xs[k], us[k], outs[k] = t_td, xt, u, out
                 k += 1
@@ -416,18 +488,34 @@ class Simulator:
             ts[k], xs[k], us[k], outs[k] = t, x, u_prev, out
             k += 1
         v = self.model.vehicle
-        return TimeHistory(t=ts[:k].copy(), x=xs[:k].copy(), u=us[:k].copy(), outputs=outs[:k].copy(),
-                           status=status, touchdown=touchdown, vehicle_name=v.name, vehicle_hash=vehicle_hash(v),
-                           rotor_speed_nominal=v.rotor_speed_nominal, gear=gear)
+        return TimeHistory(
+            t=ts[:k].copy(),
+            x=xs[:k].copy(),
+            u=us[:k].copy(),
+            outputs=outs[:k].copy(),
+            status=status,
+            touchdown=touchdown,
+            vehicle_name=v.name,
+            vehicle_hash=vehicle_hash(v),
+            rotor_speed_nominal=v.rotor_speed_nominal,
+            gear=gear,
+        )
 
 
 def _touchdown(t: float, x: np.ndarray, om0: float) -> TouchdownState:
-    q = x[State.Q0:State.Q3 + 1]
+    q = x[State.Q0 : State.Q3 + 1]
     ph, th, _ = euler_from_quat(q)
     c = quat_to_dcm(quat_normalize(np.ascontiguousarray(q)))
-    ve = c @ x[State.U:State.W + 1]
-    return TouchdownState(t=float(t), vxb=float(x[State.U]), vyb=float(x[State.V]), vz=float(ve[2]), phi=ph,
-                          theta=th, rotor_fraction=float(x[State.OMEGA] / om0))
+    ve = c @ x[State.U : State.W + 1]
+    return TouchdownState(
+        t=float(t),
+        vxb=float(x[State.U]),
+        vyb=float(x[State.V]),
+        vz=float(ve[2]),
+        phi=ph,
+        theta=th,
+        rotor_fraction=float(x[State.OMEGA] / om0),
+    )
 
 
 def wall_clock() -> float:

@@ -27,8 +27,28 @@ __all__ = ["tail_rotor_loads"]
 
 
 @njit(cache=True)
-def tail_rotor_loads(v_hub, omega_tr, pedal, v_tr, rho, a_sound, radius, chord, n_blades, twist,
-                     tip_loss, tr_r, tr_dr, tr_cos, tr_sin, fstep, tcl, tcd, cp, v_floor):
+def tail_rotor_loads(
+    v_hub,
+    omega_tr,
+    pedal,
+    v_tr,
+    rho,
+    a_sound,
+    radius,
+    chord,
+    n_blades,
+    twist,
+    tip_loss,
+    tr_r,
+    tr_dr,
+    tr_cos,
+    tr_sin,
+    fstep,
+    tcl,
+    tcd,
+    cp,
+    v_floor,
+):
     """Tail-rotor loads and inflow derivative.
 
     Parameters

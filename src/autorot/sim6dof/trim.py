@@ -168,8 +168,9 @@ class TrimResult:
         }
 
 
-def level_flight_state(model: HelicopterModel, speed: float, phi: float, theta: float,
-                       rotor: np.ndarray | None = None) -> np.ndarray:
+def level_flight_state(
+    model: HelicopterModel, speed: float, phi: float, theta: float, rotor: np.ndarray | None = None
+) -> np.ndarray:
     """State of straight level flight at ``speed`` (m/s, earth x) with attitude (phi, theta), yaw 0.
 
     ``rotor`` supplies the rotor states (index >= PSI) from an earlier solution; otherwise blades at
@@ -178,11 +179,11 @@ def level_flight_state(model: HelicopterModel, speed: float, phi: float, theta: 
     v = model.vehicle
     x = np.zeros(model.layout.size)
     q = quat_from_euler(phi, theta, 0.0)
-    x[State.Q0:State.Q3 + 1] = q
+    x[State.Q0 : State.Q3 + 1] = q
     c = quat_to_dcm(q)
-    x[State.U:State.W + 1] = c.T @ np.array([speed, 0.0, 0.0])
+    x[State.U : State.W + 1] = c.T @ np.array([speed, 0.0, 0.0])
     if rotor is not None:
-        x[State.PSI:] = rotor[State.PSI:]
+        x[State.PSI :] = rotor[State.PSI :]
         x[State.PSI] = math.remainder(rotor[State.PSI], 2.0 * math.pi) % (2.0 * math.pi)
     else:
         x[State.OMEGA] = v.rotor_speed_nominal
@@ -199,12 +200,12 @@ def _initial_guess(model: HelicopterModel, speed: float) -> np.ndarray:
     d_over_w = 0.5 * v.air_density * speed**2 * v.flat_plate_area / v.weight
     mu = speed / v.tip_speed_nominal
     th0 = math.radians(8.0)
-    return np.array([th0, 0.0, -(d_over_w + 8.0 / 3.0 * mu * th0), math.radians(10.0), math.radians(-2.0),
-                     -d_over_w])
+    return np.array([th0, 0.0, -(d_over_w + 8.0 / 3.0 * mu * th0), math.radians(10.0), math.radians(-2.0), -d_over_w])
 
 
-def trim_level_flight(model: HelicopterModel, speed: float, config: TrimConfig | None = None,
-                      guess: np.ndarray | None = None) -> TrimResult:
+def trim_level_flight(
+    model: HelicopterModel, speed: float, config: TrimConfig | None = None, guess: np.ndarray | None = None
+) -> TrimResult:
     """Trim power-on straight and level flight at ``speed`` (m/s) with the rotor at Omega_0.
 
     Parameters
@@ -242,7 +243,7 @@ def trim_level_flight(model: HelicopterModel, speed: float, config: TrimConfig |
         u = np.ascontiguousarray(y[:4])
         x, _ = integrate(x, u, dt, settle_revs * spr, mode, settle_args)
         x_end, avg = integrate(x, u, dt, cfg.average_revs * spr, mode, settle_args)
-        res = avg[Output.FREE_PDOT:Output.FREE_WDOT + 1] * scale
+        res = avg[Output.FREE_PDOT : Output.FREE_WDOT + 1] * scale
         return res, x, x_end, avg
 
     y = np.array(guess if guess is not None else _initial_guess(model, speed), dtype=np.float64)
@@ -298,7 +299,16 @@ def trim_level_flight(model: HelicopterModel, speed: float, config: TrimConfig |
             jac = None  # rejected step: new Jacobian at the old point
             history.append(history[-1])
     return TrimResult(
-        speed=float(speed), controls=y[:4].copy(), phi=float(y[4]), theta=float(y[5]), state=x_start, dt=dt,
-        residual=res / scale, outputs=avg, iterations=it, evaluations=evals, status=status,
+        speed=float(speed),
+        controls=y[:4].copy(),
+        phi=float(y[4]),
+        theta=float(y[5]),
+        state=x_start,
+        dt=dt,
+        residual=res / scale,
+        outputs=avg,
+        iterations=it,
+        evaluations=evals,
+        status=status,
         history=tuple(history),
     )
