@@ -62,7 +62,30 @@ def test_bad_input_is_one_line_and_nonzero(capsys, argv, needle):
 
 
 def test_console_script_help():
-    r = subprocess.run(
-        [sys.executable, "-m", "autorot.cli", "trim", "--help"], capture_output=True, text=True
-    )
+    r = subprocess.run([sys.executable, "-m", "autorot.cli", "trim", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "--mode" in r.stdout
+
+
+def test_sim_json_keys_plot_and_csv(capsys, tmp_path):
+    png, csv = tmp_path / "sim.png", tmp_path / "sim.csv"
+    code, out, _ = run(capsys, "sim", "--speed", "20", "--duration", "0.5", "--json", "--plot", str(png),
+                       "--csv", str(csv))  # fmt: skip
+    assert code == 0
+    r = json.loads(out)
+    assert set(r) == {
+        "speed_mps",
+        "duration_s",
+        "final_state",
+        "touchdown",
+        "min_rotor_pct",
+        "sim_time_s",
+        "wall_time_s",
+    }
+    assert r["touchdown"] is None and 80.0 < r["min_rotor_pct"] < 100.0  # 0.5 s after the cut: ~95 %
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "t_s" in csv.read_text()
+
+
+def test_sim_bad_speed_is_one_line(capsys):
+    code, out, err = run(capsys, "sim", "--speed", "90")
+    assert code == 2 and out == "" and "[0, 60]" in err and err.count("\n") == 1

@@ -92,8 +92,55 @@ def _add_trim(sub) -> None:
     p.set_defaults(func=_cmd_trim)
 
 
+# ------------------------------------------------------------------------------------------------ sim
+def _cmd_sim(args: argparse.Namespace) -> None:
+    from .sim6dof import run_open_loop
+    from .vehicle import load_vehicle
+
+    result = run_open_loop(load_vehicle(args.vehicle), args.speed, args.duration, args.controls)
+    if args.csv:
+        result.to_csv(args.csv)
+    if args.plot:
+        from .plotting import plot_sim6dof
+
+        plot_sim6dof(result, args.plot)
+    r = result.to_dict()
+
+    def human(r: dict) -> str:
+        td = r["touchdown"]
+        lines = [
+            f"6-DOF open loop from level-flight trim at {r['speed_mps']:.1f} m/s, engine off at t = 0, "
+            f"{args.controls} controls",
+            f"  simulated {r['sim_time_s']:.2f} s in {r['wall_time_s']:.2f} s wall",
+            f"  minimum rotor speed {r['min_rotor_pct']:.1f} %",
+        ]
+        if td is None:
+            lines.append("  no touchdown within the run")
+        else:
+            lines.append(
+                f"  touchdown at t = {td['t_s']:.2f} s: v_z {td['vz_mps']:.2f} m/s, theta {td['theta_deg']:.1f} deg"
+            )
+        return "\n".join(lines)
+
+    _emit(r, args.json, human)
+
+
+def _add_sim(sub) -> None:
+    p = sub.add_parser("sim", help="open-loop 6-DOF run after an engine failure",
+                       description="Trim the 6-DOF blade-element S-58 in power-on level flight, cut the engine "
+                                   "at t = 0 and fly open loop.")  # fmt: skip
+    p.add_argument("--speed", required=True, type=_finite_float, help="trim forward speed, m/s (0-60)")
+    p.add_argument("--duration", type=_finite_float, default=10.0, help="simulated time, s (default 10)")
+    p.add_argument("--controls", choices=["frozen"], default="frozen", help="control law (default frozen trim)")
+    p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--csv", help="write the time history to this CSV file")
+    p.add_argument("--plot", help="write a figure (PNG) of the time history")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_sim)
+
+
 # ------------------------------------------------------------------------------------------------ main
-_COMMANDS: list[Callable] = [_add_trim]
+_COMMANDS: list[Callable] = [_add_trim, _add_sim]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,7 +1,39 @@
-# Figure function for `autorot sim --plot FILE`, to be pasted into autorot/plotting.py by the lead
-# (matplotlib may only be imported there). It needs nothing from sim6dof beyond the public result types.
-#
-#     from .sim6dof import SimResult, TimeHistory
+"""Figures (the paper's and ours). The only module that imports matplotlib (the ``[plot]`` extra)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ["plot_sim6dof", "save_figure"]
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:  # pragma: no cover - depends on the installation
+        raise ImportError("plotting needs matplotlib: pip install 'autorot[plot]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: str | os.PathLike) -> Path:
+    """Save atomically (temporary file in the same folder, then rename) and close the figure."""
+    path = Path(path)
+    suffix = path.suffix or ".png"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent or ".")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120, format=suffix.lstrip("."))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        _pyplot().close(fig)
+    return path
 
 
 def plot_sim6dof(result, path=None, *, title=None):
@@ -10,11 +42,7 @@ def plot_sim6dof(result, path=None, *, title=None):
     Panels: height of the lowest wheel and descent rate; body velocities; attitude; rotor speed (hub and
     mean blade); controls; main-rotor thrust and power. Returns the figure; saves it to ``path`` if given.
     """
-    import matplotlib
-
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     hist = getattr(result, "history", result)
     names, data = hist.table()
@@ -29,7 +57,12 @@ def plot_sim6dof(result, path=None, *, title=None):
     b.set_ylabel("descent rate $v_z$ (m/s)", color="C3")
     a.legend(loc="upper right", fontsize=8)
     a = ax[0, 1]
-    for key, lab in (("vxb_mps", "$v_{xb}$"), ("vyb_mps", "$v_{yb}$"), ("vzb_mps", "$v_{zb}$"), ("vx_mps", "$v_x$ earth")):
+    for key, lab in (
+        ("vxb_mps", "$v_{xb}$"),
+        ("vyb_mps", "$v_{yb}$"),
+        ("vzb_mps", "$v_{zb}$"),
+        ("vx_mps", "$v_x$ earth"),
+    ):
         a.plot(t, col[key], label=lab)
     a.set_ylabel("velocity (m/s)")
     a.legend(fontsize=8)
@@ -48,8 +81,12 @@ def plot_sim6dof(result, path=None, *, title=None):
     a.set_ylabel(r"rotor speed (% $\Omega_0$)")
     a.legend(fontsize=8)
     a = ax[1, 1]
-    for key, lab in (("collective_deg", r"$\theta_0$"), ("lateral_cyclic_deg", r"$\theta_{1c}$"),
-                     ("longitudinal_cyclic_deg", r"$\theta_{1s}$"), ("pedal_deg", r"$\theta_{TR}$")):
+    for key, lab in (
+        ("collective_deg", r"$\theta_0$"),
+        ("lateral_cyclic_deg", r"$\theta_{1c}$"),
+        ("longitudinal_cyclic_deg", r"$\theta_{1s}$"),
+        ("pedal_deg", r"$\theta_{TR}$"),
+    ):
         a.plot(t, col[key], label=lab)
     a.set_ylabel("controls (deg)")
     a.legend(fontsize=8)
@@ -67,8 +104,11 @@ def plot_sim6dof(result, path=None, *, title=None):
     if td is not None:
         for a in ax.flat:
             a.axvline(td.t, color="C3", lw=0.8)
-    fig.suptitle(title or f"6-DOF {hist.vehicle_name}: open loop after engine failure "
-                 f"(status: {hist.status.name.lower()}, min rotor {100 * min(hist.rotor_fraction):.1f} %)")
+    fig.suptitle(
+        title
+        or f"6-DOF {hist.vehicle_name}: open loop after engine failure "
+        f"(status: {hist.status.name.lower()}, min rotor {100 * min(hist.rotor_fraction):.1f} %)"
+    )
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path)
     return fig
