@@ -54,13 +54,14 @@ def test_imports_point_down():
     bad = []
     for path in SRC.rglob("*.py"):
         layer = _layer(path)
-        if layer == "__init__":
+        if layer in ("__init__", "_jitcache"):
             continue
         for parts in _imports(path):
             if parts[0] == "autorot" and len(parts) > 1:
                 target = parts[1].removesuffix(".py")
                 allowed = ALLOWED.get(layer)
-                if allowed is not None and target != layer and target not in allowed and target != "__init__":
+                leaf_utility = target.startswith("_") and target != "__init__"  # e.g. autorot._jitcache
+                if allowed is not None and target != layer and target not in allowed and not leaf_utility:
                     bad.append(f"{path.relative_to(SRC)} imports autorot.{target}")
             homes = THIRD_PARTY_HOME.get(parts[0])
             if homes is not None and layer not in homes:

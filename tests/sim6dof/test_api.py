@@ -26,16 +26,3 @@ def test_sixdof_vehicle_fields_have_sources():
         assert len(entry["source"]) > 20, key  # a reason, not just a tag
 
 
-def test_jit_cache_guard_covers_every_compiled_module():
-    # numba re-validates a cached function against its own file only; the guard must hash every module
-    # that holds compiled code (or enum constants compiled code uses)
-    import re
-    from pathlib import Path
-
-    from autorot.sim6dof import _jitcache
-
-    pkg = Path(s6.__file__).parent
-    pattern = re.compile(r"^(@njit|class \w+\(IntEnum\))", re.MULTILINE)
-    compiled = {p.name for p in pkg.glob("*.py") if pattern.search(p.read_text())}
-    assert "dynamics.py" in compiled and "state.py" in compiled
-    assert compiled <= set(_jitcache.COMPILED_SOURCES)

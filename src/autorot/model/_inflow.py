@@ -25,6 +25,22 @@ TAU_FLOOR = 1e-9  # m/s: |nu_h| below this is zero thrust (no induced velocity)
 
 @numba.njit(cache=True)
 def momentum_inflow_ratio(vc, vx):
+    """Momentum-theory f_I with the spec's root selection; see :func:`momentum_inflow_ratio_from`."""
+    return momentum_inflow_ratio_from(vc, vx, -1.0)
+
+
+@numba.njit(cache=True)
+def momentum_root_is_unique(vc, vx):
+    """True when h(f) = f sqrt(vx^2 + (vc + f)^2) - 1 increases on f > 0, so its positive root is unique.
+
+    h'(f) > 0 <=> 2 f^2 + 3 vc f + vc^2 + vx^2 > 0, which holds for every f > 0 when vc >= 0 or when that
+    quadratic has no real roots, vc^2 < 8 vx^2.
+    """
+    return vc >= 0.0 or vc * vc < 8.0 * vx * vx
+
+
+@numba.njit(cache=True)
+def momentum_inflow_ratio_from(vc, vx, f_start):
     """Momentum-theory f_I with the spec's root selection (model.md sec. 3).
 
     Largest positive root of f^4 + 2 vc f^3 + (vc^2 + vx^2) f^2 - 1 = 0 for vc >= -1.5 (normal working state),
@@ -32,10 +48,13 @@ def momentum_inflow_ratio(vc, vx):
     from the side of the wanted root: from f0 = max(1, 1 - vc), above every root (h > 0 there) and in the convex
     part of h, for the largest; from 0 (h = -1), in the concave part, for the smallest. The bracket
     [lo, hi] with h(lo) < 0 < h(hi) is kept, and a step leaving it is replaced by bisection, so the iteration
-    always converges. Returns (f, iterations).
+    always converges. ``f_start > 0`` warm-starts the iteration (a solution at a nearby flow) where the root is
+    unique, and is ignored elsewhere, so the selected root never depends on it. Returns (f, iterations).
     """
     lo, hi = 0.0, max(1.0, 1.0 - vc)
-    if vc < -1.5 and momentum_residual(1.0, vc, vx) >= 0.0:
+    if f_start > 0.0 and momentum_root_is_unique(vc, vx):
+        f = min(max(f_start, lo), hi)
+    elif vc < -1.5 and momentum_residual(1.0, vc, vx) >= 0.0:
         hi = 1.0  # the smallest root lies in (0, 1]: outside the vortex-ring ellipse h(1) >= 0
         f = lo
     else:
@@ -66,18 +85,27 @@ def momentum_inflow_ratio(vc, vx):
 @numba.njit(cache=True)
 def inflow_ratio(vc, vx, blend_width):
     """f_I(vc, vx): selected momentum root, Johnson's VRS fit inside the ellipse, blended across its edge."""
-    s = momentum_weight(vrs_metric(vc, vx), blend_width)
-    f_mom, it = momentum_inflow_ratio(vc, vx) if s > 0.0 else (0.0, 0)
-    return blended_inflow_ratio(f_mom, vc, vx, blend_width), it
+    f_i, _, it = _inflow_ratio_from(vc, vx, blend_width, -1.0)
+    return f_i, it
 
 
 @numba.njit(cache=True)
-def _balance(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p):
-    """Thrust-balance residual at signed nu_h = tau, with f_I evaluated at the mirrored flow vc = -w/tau."""
+def _inflow_ratio_from(vc, vx, blend_width, f_start):
+    s = momentum_weight(vrs_metric(vc, vx), blend_width)
+    f_mom, it = momentum_inflow_ratio_from(vc, vx, f_start) if s > 0.0 else (-1.0, 0)
+    return blended_inflow_ratio(f_mom, vc, vx, blend_width), f_mom, it
+
+
+@numba.njit(cache=True)
+def _balance(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start=-1.0):
+    """Thrust-balance residual at signed nu_h = tau, with f_I evaluated at the mirrored flow vc = -w/tau.
+
+    Returns (residual, f_I, f_momentum); ``f_start`` warm-starts the momentum root where that is safe.
+    """
     if abs(tau) < TAU_FLOOR:
-        return thrust_balance_residual(0.0, 0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p), 0.0
-    f_i, _ = inflow_ratio(-w / tau, abs(u) / abs(tau), p[Param.BLEND_WIDTH])
-    return thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p), f_i
+        return thrust_balance_residual(0.0, 0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p), 0.0, -1.0
+    f_i, f_mom, _ = _inflow_ratio_from(-w / tau, abs(u) / abs(tau), p[Param.BLEND_WIDTH], f_start)
+    return thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p), f_i, f_mom
 
 
 @numba.njit(cache=True)
@@ -89,25 +117,25 @@ def solve_hover_inflow(u, w, theta0, theta1s, omega_r, kappa_fg, p):
     doubled until the residual changes sign (more thrust brings more induced velocity and less blade-element
     thrust, so one step usually suffices); then Illinois regula falsi. Returns (tau, f_I, iterations).
     """
-    r0, _ = _balance(0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    r0, _, _ = _balance(0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)
     if r0 == 0.0:
         return 0.0, 0.0, 0
     direction = -1.0 if r0 > 0.0 else 1.0
     b = direction * max(omega_r * np.sqrt(0.5 * abs(r0)), 1e-3)
-    rb, fb_i = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    rb, fb_i, f_mom = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
     a, ra = 0.0, r0
     grow = 0
     while ra * rb > 0.0 and grow < 30:
         a, ra = b, rb
         b = 2.0 * b
-        rb, fb_i = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        rb, fb_i, f_mom = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_mom)
         grow += 1
     if ra * rb > 0.0:
         return np.nan, np.nan, MAX_ITERATIONS + 1
     side = 0
     for it in range(MAX_ITERATIONS):
         c = (a * rb - b * ra) / (rb - ra)
-        rc, fc_i = _balance(c, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+        rc, fc_i, f_mom = _balance(c, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_mom)
         if rc == 0.0 or abs(b - a) <= TAU_TOL * (1.0 + abs(c)):
             return c, fc_i, it + 1
         if rc * rb > 0.0:

@@ -15,9 +15,14 @@ Public API (everything else is internal):
 
 from pathlib import Path as _Path
 
-from . import _jitcache
+from .. import _jitcache
 
-_jitcache.refresh(_Path(__file__).parent)
+# modules with compiled functions, or whose constants (IntEnum indices) compiled code bakes in
+COMPILED_SOURCES = (
+    "airfoil.py", "airframe.py", "blades.py", "dynamics.py", "helicopter.py", "inflow.py", "multibody.py",
+    "rigid_body.py", "state.py", "tail_rotor.py",
+)  # fmt: skip
+_jitcache.refresh(_Path(__file__).parent, COMPILED_SOURCES)
 
 from .airfoil import AirfoilTable as AirfoilTable  # noqa: E402
 from .airfoil import load_naca0012 as load_naca0012  # noqa: E402

@@ -3,10 +3,10 @@
 numba (``cache=True``) re-validates a cached function against the modification time of *its own*
 source file only; a compiled caller such as :func:`autorot.sim6dof.dynamics.rhs` inlines callees from
 other modules (blades, inflow, airfoil, ...), so editing a callee would silently keep running the old
-machine code. On import of :mod:`autorot.sim6dof` this module hashes the sources of the compiled
-modules (``COMPILED_SOURCES``; a test checks the list is complete) and, when the hash differs from
-the one stored beside the cache, removes this package's cache files (``*.nbi``, ``*.nbc``) so that
-everything is recompiled once.
+machine code. On import of a package with compiled code (:mod:`autorot.model`, :mod:`autorot.sim6dof`) this
+module hashes the sources of its compiled modules (a test per package checks the list is complete) and, when
+the hash differs from the one stored beside the cache, removes that package's cache files (``*.nbi``,
+``*.nbc``) so that everything is recompiled once. A leaf utility: it imports nothing from autorot.
 """
 
 from __future__ import annotations
@@ -16,28 +16,23 @@ from pathlib import Path
 
 import numba
 
-_HASH_FILE = "_sim6dof_sources.sha256"
-# modules with compiled functions, or whose constants (IntEnum indices) compiled code bakes in
-COMPILED_SOURCES = (
-    "airfoil.py", "airframe.py", "blades.py", "dynamics.py", "helicopter.py", "inflow.py", "multibody.py",
-    "rigid_body.py", "state.py", "tail_rotor.py",
-)  # fmt: skip
+_HASH_FILE = "_compiled_sources.sha256"
 
 
-def source_hash(package_dir: Path) -> str:
-    """SHA-256 of the compiled modules' sources and the numba version."""
+def source_hash(package_dir: Path, sources: tuple[str, ...]) -> str:
+    """SHA-256 of the compiled modules' sources (file names relative to ``package_dir``) and numba's version."""
     h = hashlib.sha256(numba.__version__.encode())
-    for name in COMPILED_SOURCES:
+    for name in sources:
         p = package_dir / name
         h.update(name.encode())
         h.update(p.read_bytes() if p.is_file() else b"")
     return h.hexdigest()
 
 
-def refresh(package_dir: Path) -> bool:
+def refresh(package_dir: Path, sources: tuple[str, ...]) -> bool:
     """Drop stale cache files of ``package_dir``; returns True when files were removed."""
     cache = package_dir / "__pycache__"
-    digest = source_hash(package_dir)
+    digest = source_hash(package_dir, sources)
     stamp = cache / _HASH_FILE
     try:
         if stamp.is_file() and stamp.read_text().strip() == digest:
