@@ -120,9 +120,12 @@ def test_rank_cap_is_hard_for_a_full_rank_tensor(backend):
     r_max = 4
     res = cross(box, g, r_max=r_max, tol=1e-12, max_sweeps=4, backend=backend)
     assert max(res.cross_ranks) == r_max and max(res.ranks) <= r_max and res.rank_capped
-    # intermediate ranks too: no fibre (left pivots x N x right pivots) may exceed r_max * N * r_max
+    # intermediate ranks too: no fibre (left pivots x N x right pivots) may exceed r_max * N * r_max; the only
+    # other batches are the random accuracy checks of at most check_samples (200) nodes
     if backend == "own":
-        assert max(b.shape[0] for b in box.batches) <= r_max * 6 * r_max
+        assert all(b.shape[0] <= max(r_max * 6 * r_max, 200) for b in box.batches)
+        res0 = cross(Recorder(lambda idx: full[tuple(idx.T)]), g, r_max=r_max, tol=1e-12, max_sweeps=4, check_samples=0)
+        assert max(res0.cross_ranks) == r_max
     assert all(a.shape[0] <= r_max for a in res.pivots.left + res.pivots.right)
     # the pivots may settle (small rel_change) but the out-of-sample error shows the rank is too small:
     # a rank-4 train captures a small fraction of a Gaussian random tensor's energy
@@ -217,8 +220,11 @@ def test_hit_count_accounts_for_every_requested_node():
         return (1.0 + x[:, 0]) * (2.0 + x[:, 1])
 
     # fixed rank 1: each half-sweep asks for fibres of 4 and 5 nodes, 18 requests in one sweep
-    res = cross(fn, g, r_max=1, r_start=1, dr_min=0, dr_max=0, max_sweeps=1)
+    res = cross(fn, g, r_max=1, r_start=1, dr_min=0, dr_max=0, max_sweeps=1, check_samples=0)
     assert res.half_sweeps == 2 and res.n_evaluations + res.cache_hits == 18
+    # the random accuracy check (on by default) asks for its distinct random nodes on top, through the cache
+    res = cross(fn, g, r_max=1, r_start=1, dr_min=0, dr_max=0, max_sweeps=1, check_samples=15)
+    assert 18 < res.n_evaluations + res.cache_hits <= 18 + 15 and res.n_evaluations <= g.size
 
 
 @pytest.mark.parametrize("kick", ["maxvol", "random"])

@@ -514,6 +514,7 @@ def _run_own(
     max_sweeps: int,
     patience: int | None,
     rng: np.random.Generator,
+    check_samples: int = 0,
 ) -> tuple[FunctionTrain, CrossStatus, CrossPivots, int, list[float], list[float], bool]:
     changes: list[float] = []
     errors: list[float] = []
@@ -522,6 +523,7 @@ def _run_own(
     status = CrossStatus.MAX_SWEEPS
     train: FunctionTrain | None = None
     capped = False
+    kicks = 0
     h = 0
     while h < 2 * max_sweeps:
         before = box.n_evaluations
@@ -539,6 +541,15 @@ def _run_own(
             changes.append(relative_change(train, prev))
             errors.append(_sample_error(prev, *fresh))
             if changes[-1] <= tol:
+                if check_samples and kicks < MAX_KICKS:
+                    # Settled pivots reproduce themselves whatever the accuracy: check the train on random
+                    # nodes and, if it misses, kick the worst of them into the pivot sets and sweep on.
+                    points, err, worst = _random_check(box, train, grid, check_samples, rng)
+                    errors.append(err)
+                    if err > tol and _kick(st, direction, points[worst[: max(adapt.dr_max, 1)]], caps):
+                        kicks += 1
+                        prev = train
+                        continue
                 status = _settled_status(capped, errors, tol)
                 break
             if capped and _stagnated(changes, patience):
@@ -556,6 +567,39 @@ def _run_own(
         next_direction=direction,
     )
     return train, status, pivots, h, changes, errors, capped
+
+
+MAX_KICKS = 8  # random-check kicks per cross call
+
+
+def _random_check(
+    box: _CachedBlackBox, train: FunctionTrain, grid: Grid, n: int, rng: np.random.Generator
+) -> tuple[IntArray, float, IntArray]:
+    """Relative RMS error of ``train`` at ``n`` random nodes (through the cache), and those nodes, worst first."""
+    points = np.stack([rng.integers(0, s, size=min(n, grid.size)) for s in grid.shape], axis=1).astype(np.int64)
+    points = np.unique(points, axis=0)
+    y = box.values(points)
+    e = train.evaluate_indices(points) - y
+    den = float(np.linalg.norm(y))
+    err = float(np.linalg.norm(e)) / den if den > 0 else (0.0 if not np.any(e) else math.inf)
+    return points, err, np.argsort(-np.abs(e), kind="stable")
+
+
+def _kick(st: _State, direction: Direction, points: IntArray, caps: list[int]) -> bool:
+    """Add ``points`` to the pivot sets the next half-sweep samples through (right sets before a
+    left-to-right sweep, left sets before a right-to-left one), within the caps. True if anything was added."""
+    d = len(st.left) - 1
+    sets = st.right if direction == "ltr" else st.left
+    added = False
+    for k in range(1, d):
+        cur = sets[k]
+        rows = points[:, k:] if direction == "ltr" else points[:, :k]
+        extra = [r for r in rows if not np.any(np.all(cur == r, axis=1))]
+        room = caps[k] - cur.shape[0]
+        if room > 0 and extra:
+            sets[k] = np.concatenate([cur, np.unique(np.array(extra), axis=0)[:room]])
+            added = True
+    return added
 
 
 def _settled_status(capped: bool, errors: list[float], tol: float) -> CrossStatus:
@@ -667,6 +711,7 @@ def cross(
     rank_tol: float | None = None,
     rng: np.random.Generator | int = 0,
     backend: Literal["own", "teneva"] = "own",
+    check_samples: int = 200,
 ) -> CrossResult:
     """Function train of a black box on grid nodes by rank-adaptive TT-cross with a hard rank cap.
 
@@ -714,6 +759,11 @@ def cross(
     rng : numpy.random.Generator or int
         Source of all randomness (cold-start pivots, random kicks); an int seeds a new generator. With the
         same inputs and seed the result is bit-for-bit identical.
+    check_samples : int
+        Own backend: when the approximation stops changing, evaluate it at this many random nodes; if the
+        relative error there exceeds ``tol``, add the worst of them to the pivot sets and continue (at most
+        MAX_KICKS times). Settled pivots reproduce themselves whatever the accuracy, so without this check a
+        warm start from a low-rank train can "converge" at too small a rank. 0 disables it.
     backend : {"own", "teneva"}
         ``"own"``: the cross described here. ``"teneva"``: ``teneva.cross`` run one sweep at a time with
         ``dr`` limited so the cap holds (``kick`` and ``rank_tol`` do not apply; a warm start uses the
@@ -749,7 +799,7 @@ def cross(
         adapt = _Adapt(r_max=r_max, rank_tol=float(rank_tol), dr_min=dr_min, dr_max=dr_max, kick=kick)
         out = _run_own(
             box, grid, st, direction, caps=caps, adapt=adapt, tol=tol, max_sweeps=max_sweeps,
-            patience=patience, rng=gen,
+            patience=patience, rng=gen, check_samples=check_samples,
         )  # fmt: skip
     train, status, pivots, half_sweeps, changes, errors, capped = out
     return CrossResult(

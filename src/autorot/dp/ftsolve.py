@@ -1,0 +1,326 @@
+"""Functional tensor-train dynamic programming: value iteration, policy iteration, one-way multigrid
+(planner.md sec. 3-4, paper sec. 2).
+
+Each sweep builds the new value function by rank-capped cross approximation (:func:`autorot.ft.cross`) of a
+black box that applies an operator at the grid nodes the cross asks for:
+
+* value iteration: the Bellman operator ``T`` of :func:`autorot.dp.bellman.bellman` (a control search per node);
+* policy iteration (modified, as in c3sc): the greedy control of a node is frozen the first time the node is
+  touched and kept in a cache keyed by the flat node index; ``policy_sweeps`` sweeps of the linear operator
+  ``T_pi`` (one drift evaluation per node, no search) follow each full Bellman sweep. In the Bellman sweeps the
+  cached control is offered to the search as the incumbent, so the policy only changes for a strictly better one.
+
+The cross of a sweep is warm-started from the previous sweep's pivots. The value at neighbour nodes is read
+from the previous function train (multilinear hat basis, so these are exact element reads).
+Solvers never print; progress goes to an optional callback. One result type, :class:`FTResult`.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..ft import CrossPivots, CrossResult, FunctionTrain, Grid, cross
+from .bellman import ControlSearch, apply_policy, bellman, policy_for
+from .mca import DEFAULT_MAX_DT
+from .problem import ControlProblem
+
+__all__ = ["FTIteration", "FTResult", "FTSettings", "FTStatus", "PolicyCache", "solve_ft", "solve_multilevel"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+class FTStatus(enum.Enum):
+    """How an FT solve ended; the message says what to do."""
+
+    CONVERGED = "converged: the relative change fell below the tolerance"
+    MAX_ITERATIONS = "stopped at max_iterations: raise it, or loosen tol"
+    NOT_FINITE = "the value function became non-finite: check the problem's costs and box"
+    INTERRUPTED = "interrupted: the last complete iteration is kept (resume from it)"
+
+
+@dataclass(frozen=True, kw_only=True)
+class FTSettings:
+    """Numerical settings of the FT solvers.
+
+    Parameters
+    ----------
+    r_max : int
+        Rank cap of every value function (paper: 15).
+    cross_tol : float
+        Relative accuracy asked of each cross approximation (and its rounding).
+    cross_sweeps : int
+        At most this many cross sweeps per DP iteration (warm-started, so 1-3 usually suffice).
+    policy_sweeps : int
+        Fixed-policy sweeps after each Bellman sweep in policy iteration (c3sc: ~10).
+    search : ControlSearch
+        The control minimisation of the Bellman operator.
+    max_dt : float
+        Holding-time cap of the Markov chain, s.
+    seed : int
+        Seed of the cross's random choices (same seed, same result bit for bit).
+    """
+
+    r_max: int = 15
+    cross_tol: float = 1e-6
+    cross_sweeps: int = 3
+    policy_sweeps: int = 10
+    search: ControlSearch = field(default_factory=ControlSearch)
+    max_dt: float = DEFAULT_MAX_DT
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.r_max, int) and self.r_max >= 1):
+            raise ValueError(f"r_max = {self.r_max}: must be an integer >= 1")
+        if not (0.0 < self.cross_tol < 1.0):
+            raise ValueError(f"cross_tol = {self.cross_tol}: must be in (0, 1)")
+        if not (isinstance(self.cross_sweeps, int) and self.cross_sweeps >= 1):
+            raise ValueError(f"cross_sweeps = {self.cross_sweeps}: must be an integer >= 1")
+        if not (isinstance(self.policy_sweeps, int) and self.policy_sweeps >= 0):
+            raise ValueError(f"policy_sweeps = {self.policy_sweeps}: must be an integer >= 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class FTIteration:
+    """One DP iteration (a Bellman or a fixed-policy sweep)."""
+
+    iteration: int
+    level: int  # index of the multigrid level (0 for a single-level solve)
+    kind: str  # "bellman" or "policy"
+    abs_residual: float  # ||V_k+1 - V_k|| (Frobenius norm of grid values)
+    rel_residual: float  # abs_residual / ||V_k+1||
+    value_norm: float  # ||V_k+1||
+    ranks: tuple[int, ...]
+    node_evaluations: int  # distinct grid nodes at which the operator (T or T_pi) was applied
+    bellman_nodes: int  # of which with a control search (the Bellman operator proper)
+    drift_evaluations: int  # (node, control) model right-hand sides spent
+    wall_time_s: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class FTResult:
+    """The value function and how it was obtained."""
+
+    status: FTStatus
+    value: FunctionTrain
+    history: tuple[FTIteration, ...]
+    problem_digest: str | None
+    wall_time_s: float
+
+    @property
+    def message(self) -> str:
+        return self.status.value
+
+    @property
+    def bellman_evaluations(self) -> int:
+        return sum(h.bellman_nodes for h in self.history)
+
+
+class PolicyCache:
+    """Greedy controls frozen per grid node (flat index), for modified policy iteration."""
+
+    def __init__(self, grid: Grid, n_controls: int) -> None:
+        self._shape = grid.shape
+        self._m = n_controls
+        self._rows: dict[int, int] = {}
+        self._controls = np.empty((1024, n_controls))
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    @property
+    def nbytes(self) -> int:
+        return self._controls.nbytes + 100 * len(self._rows)  # dict entry ~100 B
+
+    def _flat(self, indices: IntArray) -> IntArray:
+        return np.ravel_multi_index(tuple(indices.T), self._shape).astype(np.int64)
+
+    def lookup(self, indices: IntArray) -> FloatArray:
+        """Cached controls (n, m), NaN rows where the node has none."""
+        out = np.full((len(indices), self._m), np.nan)
+        for k, f in enumerate(self._flat(indices).tolist()):
+            r = self._rows.get(f)
+            if r is not None:
+                out[k] = self._controls[r]
+        return out
+
+    def store(self, indices: IntArray, controls: FloatArray) -> None:
+        for f, u in zip(self._flat(indices).tolist(), controls, strict=True):
+            r = self._rows.get(f)
+            if r is None:
+                r = len(self._rows)
+                if r >= len(self._controls):
+                    self._controls = np.concatenate([self._controls, np.empty_like(self._controls)])
+                self._rows[f] = r
+            self._controls[r] = u
+
+
+@dataclass
+class _Counters:
+    nodes: int = 0
+    bellman_nodes: int = 0
+    drifts: int = 0
+
+
+def _bellman_box(problem, grid, values, settings, cache, counters) -> Callable[[IntArray], FloatArray]:
+    def fn(indices: IntArray) -> FloatArray:
+        idx = np.asarray(indices, dtype=np.int64)
+        incumbent = cache.lookup(idx) if cache is not None else None
+        out = bellman(problem, grid, idx, values.evaluate_indices, search=settings.search, max_dt=settings.max_dt,
+                      incumbent=incumbent)  # fmt: skip
+        if cache is not None:
+            cache.store(idx, out.controls)
+        counters.nodes += len(idx)
+        counters.bellman_nodes += len(idx)
+        counters.drifts += out.drift_evaluations
+        return out.values
+
+    return fn
+
+
+def _policy_box(problem, grid, values, settings, cache, counters) -> Callable[[IntArray], FloatArray]:
+    """T_pi at the requested nodes; nodes without a cached control get a Bellman evaluation (and are cached)."""
+
+    def fn(indices: IntArray) -> FloatArray:
+        idx = np.asarray(indices, dtype=np.int64)
+        u = cache.lookup(idx)
+        known = np.all(np.isfinite(u), axis=1)
+        out = np.empty(len(idx))
+        fresh = np.flatnonzero(~known)
+        if fresh.size:
+            out[fresh] = _bellman_box(problem, grid, values, settings, cache, counters)(idx[fresh])
+        rows = np.flatnonzero(known)
+        if rows.size:
+            pol = policy_for(problem, grid, idx[rows], u[rows], max_dt=settings.max_dt)
+            out[rows] = apply_policy(pol, values.evaluate_indices)
+            counters.nodes += rows.size
+            counters.drifts += rows.size
+        return out
+
+    return fn
+
+
+def _initial_value(problem: ControlProblem, grid: Grid, settings: FTSettings) -> CrossResult:
+    return cross(lambda idx: np.asarray(problem.initial_value(grid.points(idx)), dtype=float), grid,
+                 r_max=settings.r_max, tol=settings.cross_tol, max_sweeps=settings.cross_sweeps + 2,
+                 rng=settings.seed)  # fmt: skip
+
+
+def solve_ft(
+    problem: ControlProblem,
+    grid: Grid,
+    *,
+    method: str = "policy_iteration",
+    tol: float = 1e-5,
+    max_iterations: int = 100,
+    settings: FTSettings = FTSettings(),  # noqa: B008 (frozen)
+    initial: FunctionTrain | None = None,
+    level: int = 0,
+    first_iteration: int = 1,
+    callback: Callable[[FTIteration, FunctionTrain], None] | None = None,
+) -> FTResult:
+    """FT value iteration (``method="value_iteration"``) or modified policy iteration on one grid.
+
+    Parameters
+    ----------
+    problem : ControlProblem
+        The MDP (drift, costs, box, absorbing set) in DP coordinates.
+    grid : autorot.ft.Grid
+        The MCA grid (uniform or not) covering the problem's box.
+    tol : float
+        Stop when the relative change of a *Bellman* sweep is ``<= tol``.
+    max_iterations : int
+        Cap on the number of sweeps (Bellman and fixed-policy together).
+    initial : FunctionTrain, optional
+        Start value (e.g. prolongated from a coarser grid); default: the problem's start cost.
+    callback : callable, optional
+        ``callback(record, value)`` after every sweep (progress, checkpoints).
+    """
+    if method not in ("value_iteration", "policy_iteration"):
+        raise ValueError(f"method = {method!r}: expected 'value_iteration' or 'policy_iteration'")
+    if not (0.0 < tol < 1.0):
+        raise ValueError(f"tol = {tol}: must be in (0, 1)")
+    if not (isinstance(max_iterations, int) and max_iterations >= 1):
+        raise ValueError(f"max_iterations = {max_iterations}: must be an integer >= 1")
+    t_start = time.perf_counter()
+    v = initial if initial is not None else _initial_value(problem, grid, settings).train
+    pivots: CrossPivots | FunctionTrain = v
+    m = np.asarray(problem.control_lower).size
+    cache = PolicyCache(grid, m) if method == "policy_iteration" else None
+    history: list[FTIteration] = []
+    status = FTStatus.MAX_ITERATIONS
+    policy_left = 0
+    try:
+        for k in range(max_iterations):
+            t0 = time.perf_counter()
+            counters = _Counters()
+            kind = "policy" if policy_left > 0 else "bellman"
+            box = (_policy_box if kind == "policy" else _bellman_box)(problem, grid, v, settings, cache, counters)
+            res = cross(box, grid, r_max=settings.r_max, tol=settings.cross_tol, max_sweeps=settings.cross_sweeps,
+                        start=pivots, rng=settings.seed + k)  # fmt: skip
+            new = res.train
+            norm = new.norm()
+            diff = (new - v).norm()
+            rec = FTIteration(iteration=first_iteration + k, level=level, kind=kind, abs_residual=diff,
+                              rel_residual=diff / norm if norm > 0 else float("inf"), value_norm=norm,
+                              ranks=new.ranks, node_evaluations=counters.nodes, bellman_nodes=counters.bellman_nodes,
+                              drift_evaluations=counters.drifts,
+                              wall_time_s=time.perf_counter() - t0)  # fmt: skip
+            history.append(rec)
+            v, pivots = new, res.pivots
+            if callback is not None:
+                callback(rec, v)
+            if not np.isfinite(norm):
+                status = FTStatus.NOT_FINITE
+                break
+            if kind == "bellman" and rec.rel_residual <= tol:
+                status = FTStatus.CONVERGED
+                break
+            policy_left = settings.policy_sweeps if (cache is not None and kind == "bellman") else policy_left - 1
+    except KeyboardInterrupt:
+        status = FTStatus.INTERRUPTED
+    return FTResult(status=status, value=v, history=tuple(history), problem_digest=getattr(problem, "digest", None),
+                    wall_time_s=time.perf_counter() - t_start)  # fmt: skip
+
+
+def solve_multilevel(
+    problem: ControlProblem,
+    grids: Sequence[Grid],
+    *,
+    method: str = "policy_iteration",
+    tol: float = 1e-5,
+    iterations_per_level: int | Sequence[int] = 100,
+    settings: FTSettings = FTSettings(),  # noqa: B008 (frozen)
+    initial: FunctionTrain | None = None,
+    callback: Callable[[FTIteration, FunctionTrain], None] | None = None,
+) -> FTResult:
+    """One-way multigrid: solve on each grid in turn, prolongating the value function (ranks kept) to the next.
+
+    The paper: N = 20 then 40, r_max = 15, 100 policy-iteration steps per level.
+    """
+    if not grids:
+        raise ValueError("grids must hold at least one grid")
+    caps = [iterations_per_level] * len(grids) if isinstance(iterations_per_level, int) else list(iterations_per_level)
+    if len(caps) != len(grids):
+        raise ValueError(f"iterations_per_level has {len(caps)} entries for {len(grids)} grids")
+    t_start = time.perf_counter()
+    history: list[FTIteration] = []
+    v = initial
+    result = None
+    for level, (grid, cap) in enumerate(zip(grids, caps, strict=True)):
+        start = v.prolong(grid) if v is not None and v.grid != grid else v
+        result = solve_ft(problem, grid, method=method, tol=tol, max_iterations=cap, settings=settings,
+                          initial=start, level=level, first_iteration=len(history) + 1, callback=callback)  # fmt: skip
+        history.extend(result.history)
+        v = result.value
+        if result.status in (FTStatus.NOT_FINITE, FTStatus.INTERRUPTED):
+            break
+    assert result is not None
+    return FTResult(status=result.status, value=result.value, history=tuple(history),
+                    problem_digest=result.problem_digest, wall_time_s=time.perf_counter() - t_start)  # fmt: skip
