@@ -89,3 +89,21 @@ def test_sim_json_keys_plot_and_csv(capsys, tmp_path):
 def test_sim_bad_speed_is_one_line(capsys):
     code, out, err = run(capsys, "sim", "--speed", "90")
     assert code == 2 and out == "" and "[0, 60]" in err and err.count("\n") == 1
+
+
+def test_solve_json_keys(capsys, tmp_path):
+    out = tmp_path / "v.npz"
+    code, stdout, err = run(capsys, "solve", "--levels", "4", "--max-rank", "2", "--iterations", "2", "--out",
+                            str(out), "--json")  # fmt: skip
+    assert code == 0, err
+    r = json.loads(stdout)
+    for key in ("path", "levels", "iterations", "residuals", "ranks", "solve_time_s", "bellman_evaluations",
+                "storage_bytes"):  # fmt: skip
+        assert key in r
+    assert r["levels"] == [4] and r["iterations"] == 2 and out.is_file() and max(r["ranks"]) <= 2
+    assert "iteration 1" in err  # progress on stderr when not a terminal
+
+
+def test_solve_bad_levels(capsys):
+    code, out, err = run(capsys, "solve", "--levels", "40,20")
+    assert code == 2 and "levels" in err and err.count("\n") == 1

@@ -139,8 +139,88 @@ def _add_sim(sub) -> None:
     p.set_defaults(func=_cmd_sim)
 
 
+# ------------------------------------------------------------------------------------------------ solve
+def _levels(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of integers") from None
+
+
+def _problem(vehicle: str):
+    from .dp import Problem
+    from .model import ModelParams
+    from .vehicle import load_vehicle
+
+    return Problem(model=ModelParams(vehicle=load_vehicle(vehicle)))
+
+
+def _cmd_solve(args: argparse.Namespace) -> None:
+    from .io import SolveSpec, default_cache_dir, solve_to_file
+
+    problem = _problem(args.vehicle)
+    spec = SolveSpec(levels=args.levels, r_max=args.max_rank, tol=args.tol, iterations_per_level=args.iterations)
+    out = args.out or str(default_cache_dir() / f"value-{problem.digest[:16]}.npz")
+    bar = None
+    if sys.stderr.isatty() and not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(spec.levels) * spec.iterations_per_level, unit="it", desc="FT-DP", file=sys.stderr)
+
+    def progress(rec) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}", rank=max(rec.ranks))
+        else:
+            sys.stderr.write(f"iteration {rec.iteration} (N = {spec.levels[rec.level]}, {rec.kind}): relative "
+                             f"change {rec.rel_residual:.3e}, max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n")
+
+    try:
+        vf = solve_to_file(problem, out, spec, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    h = vf.history
+    r = {
+        "path": str(out),
+        "levels": list(spec.levels),
+        "iterations": len(h),
+        "residuals": [x.rel_residual for x in h],
+        "ranks": list(vf.value.ranks),
+        "solve_time_s": sum(x.wall_time_s for x in h),
+        "bellman_evaluations": sum(x.bellman_nodes for x in h),
+        "storage_bytes": int(vf.value.nbytes),
+        "status": vf.status,
+    }
+
+    def human(r: dict) -> str:
+        last = r["residuals"][-1] if r["residuals"] else float("nan")
+        return (f"value function written to {r['path']} ({r['storage_bytes'] / 1e3:.0f} kB, ranks {r['ranks']})\n"
+                f"  {r['iterations']} iterations on levels {r['levels']}, last relative change {last:.2e}, "
+                f"status {r['status']}, {r['solve_time_s']:.0f} s, {r['bellman_evaluations']:,} Bellman nodes")
+
+    _emit(r, args.json, human)
+
+
+def _add_solve(sub) -> None:
+    p = sub.add_parser("solve", help="compute the value function by FT dynamic programming",
+                       description="Solve the autorotation problem by functional tensor-train dynamic "
+                                   "programming (one-way multigrid, modified policy iteration). Writes the "
+                                   "value function atomically, with a checkpoint every iteration: run the same "
+                                   "command again to resume an interrupted solve.")  # fmt: skip
+    p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--levels", type=_levels, default=(20, 40), help="nodes per dimension per level (default 20,40)")
+    p.add_argument("--max-rank", type=int, default=15, help="rank cap r_max (default 15)")
+    p.add_argument("--iterations", type=int, default=100, help="iterations per level (default 100)")
+    p.add_argument("--tol", type=_finite_float, default=1e-5, help="relative-change tolerance (default 1e-5)")
+    p.add_argument("--out", help="value-function file (default: the user cache directory)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_solve)
+
+
 # ------------------------------------------------------------------------------------------------ main
-_COMMANDS: list[Callable] = [_add_trim, _add_sim]
+_COMMANDS: list[Callable] = [_add_trim, _add_solve, _add_sim]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -155,7 +235,7 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
     from .model.trim import TrimError
     from .vehicle import VehicleError
 
-    return (UserError, VehicleError, TrimError, ValueError, FileNotFoundError, PermissionError)
+    return (UserError, VehicleError, TrimError, ValueError, FileNotFoundError, PermissionError, IsADirectoryError)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

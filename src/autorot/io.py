@@ -1,0 +1,227 @@
+"""Files: value functions (versioned, atomic, checked against the problem), checkpointed solves, trajectories.
+
+A value-function file is an ``.npz`` (``allow_pickle=False``) holding the function train (``ft_*`` keys), the
+format version, the problem's sha256 digest, the solver settings, the status and the per-iteration history.
+Loading a file made for another problem, or a corrupt or truncated file, raises :class:`ValueFileError` with
+one line naming the file. Every write goes to a temporary file in the same folder and is renamed into place.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .dp.ftsolve import FTIteration, FTResult, FTSettings, FTStatus, solve_ft
+from .dp.problem import Problem
+from .ft import FunctionTrain, Grid
+
+__all__ = [
+    "VALUE_FORMAT",
+    "SolveSpec",
+    "ValueFile",
+    "ValueFileError",
+    "default_cache_dir",
+    "load_value",
+    "save_value",
+    "solve_to_file",
+    "write_text_atomic",
+]
+
+VALUE_FORMAT = "autorot-value/1"
+
+
+class ValueFileError(ValueError):
+    """A value-function file is unreadable, truncated, of another format, or made for another problem."""
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent if str(path.parent) else ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def default_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/autorot`` (default ``~/.cache/autorot``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "autorot"
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolveSpec:
+    """What a value-function file was solved with: levels (nodes per dimension), rank cap, method, tolerance."""
+
+    levels: tuple[int, ...] = (20, 40)
+    r_max: int = 15
+    method: str = "policy_iteration"
+    tol: float = 1e-5
+    iterations_per_level: int = 100
+    policy_sweeps: int = 10
+
+    def __post_init__(self) -> None:
+        if not self.levels or any((not isinstance(n, int)) or n < 3 for n in self.levels):
+            raise ValueError(f"levels = {self.levels}: need integers >= 3 (nodes per dimension)")
+        if list(self.levels) != sorted(self.levels):
+            raise ValueError(f"levels = {self.levels}: must increase (one-way multigrid, coarse to fine)")
+        if not (isinstance(self.r_max, int) and 1 <= self.r_max <= 200):
+            raise ValueError(f"max rank = {self.r_max}: must be an integer in [1, 200]")
+        if self.method not in ("value_iteration", "policy_iteration"):
+            raise ValueError(f"method = {self.method!r}: expected 'value_iteration' or 'policy_iteration'")
+        if not (0.0 < self.tol < 1.0):
+            raise ValueError(f"tol = {self.tol}: must be in (0, 1)")
+
+    def settings(self) -> FTSettings:
+        return FTSettings(r_max=self.r_max, policy_sweeps=self.policy_sweeps)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ValueFile:
+    """A value function as stored: the train, the problem digest, the solve spec, status, level and history."""
+
+    value: FunctionTrain
+    problem_digest: str
+    spec: SolveSpec
+    status: str
+    level: int
+    history: tuple[FTIteration, ...]
+    complete: bool
+
+
+def problem_grid(problem: Problem, n: int) -> Grid:
+    """The uniform MCA grid with ``n`` nodes per dimension on the problem's (normalised) box."""
+    return Grid(nodes=[np.linspace(lo, hi, n) for lo, hi in zip(problem.lower, problem.upper, strict=True)])
+
+
+def save_value(path: str | os.PathLike, vf: ValueFile) -> Path:
+    """Write a value file atomically."""
+    path = Path(path)
+    arrays = dict(vf.value.to_arrays())
+    meta = {
+        "format": VALUE_FORMAT,
+        "problem_digest": vf.problem_digest,
+        "spec": asdict(vf.spec),
+        "status": vf.status,
+        "level": vf.level,
+        "complete": vf.complete,
+        "history": [asdict(h) for h in vf.history],
+    }
+    arrays["meta_json"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent if str(path.parent) else ".")
+    os.close(fd)
+    try:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def load_value(path: str | os.PathLike, problem: Problem | None = None) -> ValueFile:
+    """Read a value file; with ``problem``, reject a file made for another problem (digest mismatch)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"value file {path} does not exist")
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:  # our handle: closed on any error
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(arrays.pop("meta_json").tobytes().decode())
+        value = FunctionTrain.from_arrays(arrays)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueFileError(f"value file {path} is corrupt or truncated ({type(e).__name__}: {e})") from None
+    if meta.get("format") != VALUE_FORMAT:
+        raise ValueFileError(f"value file {path}: format {meta.get('format')!r}, expected {VALUE_FORMAT!r}")
+    if problem is not None and meta["problem_digest"] != problem.digest:
+        raise ValueFileError(
+            f"value file {path} was solved for another problem (digest {meta['problem_digest'][:12]}, "
+            f"this problem {problem.digest[:12]}): solve again or pass the matching file"
+        )
+    spec = SolveSpec(**{k: tuple(v) if k == "levels" else v for k, v in meta["spec"].items()})
+    history = tuple(FTIteration(**{**h, "ranks": tuple(h["ranks"])}) for h in meta["history"])
+    return ValueFile(value=value, problem_digest=meta["problem_digest"], spec=spec, status=meta["status"],
+                     level=int(meta["level"]), history=history, complete=bool(meta["complete"]))  # fmt: skip
+
+
+def _partial_path(path: Path) -> Path:
+    return path.with_name(path.name + ".partial.npz")
+
+
+def solve_to_file(
+    problem: Problem,
+    path: str | os.PathLike,
+    spec: SolveSpec = SolveSpec(),  # noqa: B008 (frozen)
+    *,
+    progress: Callable[[FTIteration], None] | None = None,
+) -> ValueFile:
+    """Multilevel FT solve written to ``path``, with a checkpoint after every iteration.
+
+    The checkpoint ``<path>.partial.npz`` holds the latest value function, its level and history; if it exists
+    for the same problem and spec, the solve resumes from it (an interruption loses at most the iteration
+    in progress; the policy cache is rebuilt on resume). On completion the final file is written atomically
+    and the checkpoint removed. Ctrl-C leaves the checkpoint and re-raises KeyboardInterrupt.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = _partial_path(path)
+    history: list[FTIteration] = []
+    level0, value = 0, None
+    if partial.is_file():
+        try:
+            ck = load_value(partial, problem)
+        except ValueFileError:
+            ck = None  # a checkpoint of another problem or a broken one: start afresh
+        if ck is not None and ck.spec == spec:
+            history, level0, value = list(ck.history), ck.level, ck.value
+    grids = [problem_grid(problem, n) for n in spec.levels]
+    result: FTResult | None = None
+    for level in range(level0, len(grids)):
+        grid = grids[level]
+        start = None if value is None else (value if value.grid == grid else value.prolong(grid))
+        done_here = sum(1 for h in history if h.level == level)
+        left = spec.iterations_per_level - done_here
+        if left <= 0:
+            value = start
+            continue
+
+        def checkpoint(rec: FTIteration, v: FunctionTrain, level: int = level) -> None:
+            history.append(rec)
+            save_value(partial, ValueFile(value=v, problem_digest=problem.digest, spec=spec, status="in_progress",
+                                          level=level, history=tuple(history), complete=False))  # fmt: skip
+            if progress is not None:
+                progress(rec)
+
+        result = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=left,
+                          settings=spec.settings(), initial=start, level=level,
+                          first_iteration=len(history) + 1, callback=checkpoint)  # fmt: skip
+        value = result.value
+        if result.status is FTStatus.INTERRUPTED:
+            raise KeyboardInterrupt
+        if result.status is FTStatus.NOT_FINITE:
+            break
+    assert value is not None
+    status = result.status.name.lower() if result is not None else "converged"
+    final = ValueFile(value=value, problem_digest=problem.digest, spec=spec, status=status,
+                      level=len(grids) - 1, history=tuple(history), complete=True)  # fmt: skip
+    save_value(path, final)
+    partial.unlink(missing_ok=True)
+    return final
+
+
+def history_arrays(history: Sequence[FTIteration]) -> dict[str, list]:
+    """Columns of a history for JSON output and figures."""
+    return {k: [getattr(h, k) for h in history] for k in FTIteration.__dataclass_fields__}
