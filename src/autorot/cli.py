@@ -172,8 +172,10 @@ def _cmd_solve(args: argparse.Namespace) -> None:
             bar.update(1)
             bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}", rank=max(rec.ranks))
         else:
-            sys.stderr.write(f"iteration {rec.iteration} (N = {spec.levels[rec.level]}, {rec.kind}): relative "
-                             f"change {rec.rel_residual:.3e}, max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n")
+            sys.stderr.write(
+                f"iteration {rec.iteration} (N = {spec.levels[rec.level]}, {rec.kind}): relative "
+                f"change {rec.rel_residual:.3e}, max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n"
+            )
 
     try:
         vf = solve_to_file(problem, out, spec, progress=progress)
@@ -195,9 +197,11 @@ def _cmd_solve(args: argparse.Namespace) -> None:
 
     def human(r: dict) -> str:
         last = r["residuals"][-1] if r["residuals"] else float("nan")
-        return (f"value function written to {r['path']} ({r['storage_bytes'] / 1e3:.0f} kB, ranks {r['ranks']})\n"
-                f"  {r['iterations']} iterations on levels {r['levels']}, last relative change {last:.2e}, "
-                f"status {r['status']}, {r['solve_time_s']:.0f} s, {r['bellman_evaluations']:,} Bellman nodes")
+        return (
+            f"value function written to {r['path']} ({r['storage_bytes'] / 1e3:.0f} kB, ranks {r['ranks']})\n"
+            f"  {r['iterations']} iterations on levels {r['levels']}, last relative change {last:.2e}, "
+            f"status {r['status']}, {r['solve_time_s']:.0f} s, {r['bellman_evaluations']:,} Bellman nodes"
+        )
 
     _emit(r, args.json, human)
 
@@ -219,8 +223,100 @@ def _add_solve(sub) -> None:
     p.set_defaults(func=_cmd_solve)
 
 
+# ------------------------------------------------------------------------------------------------ plan
+def _state_arg(text: str) -> tuple[float, ...]:
+    parts = text.split(",")
+    if len(parts) != 6:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: need 6 comma-separated values z_m,vx_mps,vz_mps,theta_deg,q_degps,rotor_rpm"
+        )
+    return tuple(_finite_float(t) for t in parts)
+
+
+def _initial_state(args: argparse.Namespace, vehicle):
+    from .planning.cases import case_state, state_from_edge_units
+
+    if args.case is not None:
+        return case_state(args.case, vehicle)
+    return state_from_edge_units(*args.state)
+
+
+def _value_for(problem, path: str | None, progress_stream=sys.stderr):
+    """The value function of ``path``, or the cached default one (solved first, with progress, if absent)."""
+    from .io import SolveSpec, default_cache_dir, load_value, solve_to_file
+
+    if path is not None:
+        return load_value(path, problem).value
+    default = default_cache_dir() / f"value-{problem.digest[:16]}.npz"
+    if default.is_file():
+        return load_value(default, problem).value
+    spec = SolveSpec()
+    progress_stream.write(
+        f"autorot: no value function cached for this problem; solving it once "
+        f"(levels {','.join(map(str, spec.levels))}, rank <= {spec.r_max}) into {default}\n"
+    )
+    return solve_to_file(
+        problem,
+        default,
+        spec,
+        progress=lambda rec: progress_stream.write(
+            f"  iteration {rec.iteration}: relative change {rec.rel_residual:.2e}\n"
+        ),
+    ).value
+
+
+def _cmd_plan(args: argparse.Namespace) -> None:
+    from .planning.planner import check_initial_state, plan
+
+    problem = _problem(args.vehicle)
+    x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)
+    result = plan(x0, problem, _value_for(problem, args.value))
+    if args.csv:
+        from .io import write_text_atomic
+
+        write_text_atomic(args.csv, result.trajectory.to_csv_text())
+    if args.plot:
+        from .plotting import plot_plans
+
+        plot_plans([result], args.plot, labels=[f"case {args.case}" if args.case else "plan"])
+    r = result.to_dict()
+
+    def human(r: dict) -> str:
+        td = r["touchdown"]
+        head = "SAFE landing" if r["landed_safely"] else "NOT a safe landing"
+        lines = [f"{head}: {r['message']}, {r['trajectory_points']} points, planned in {r['plan_time_s'] * 1e3:.0f} ms"]
+        if td is not None:
+            lines.append(
+                f"  touchdown v_z {td['vz_mps']:.2f} m/s, v_x {td['vx_mps']:.2f} m/s, theta {td['theta_deg']:.1f} "
+                f"deg, q {td['q_degps']:.1f} deg/s, rotor {td['rotor_pct']:.1f} %"
+            )
+        lines.append(f"  minimum rotor speed {r['min_rotor_pct']:.1f} %, cost {r['cost']:.1f}")
+        return "\n".join(lines)
+
+    _emit(r, args.json, human)
+
+
+def _add_plan(sub) -> None:
+    from .planning.cases import CASES
+
+    p = sub.add_parser(
+        "plan",
+        help="plan a landing trajectory from an initial state",
+        description="Greedy landing trajectory from the FT-DP value function (planner.md sec. 5).",
+    )
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--case", choices=list(CASES), help="one of the paper's initial states")
+    g.add_argument("--state", type=_state_arg, help='"z_m,vx_mps,vz_mps,theta_deg,q_degps,rotor_rpm"')
+    p.add_argument("--value", help="value-function file (default: the cached one, solved first if absent)")
+    p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--csv", help="write the trajectory as CSV (units in the header)")
+    p.add_argument("--plot", help="write the paper's Fig. 4 panels for this trajectory (PNG)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_plan)
+
+
 # ------------------------------------------------------------------------------------------------ main
-_COMMANDS: list[Callable] = [_add_trim, _add_solve, _add_sim]
+_COMMANDS: list[Callable] = [_add_trim, _add_solve, _add_plan, _add_sim]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -241,6 +337,12 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``autorot`` command; returns the exit status."""
     np.seterr(all="ignore")  # numerics report failures explicitly; no stray warnings on the terminal
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # "--state -55,20,..." starts with '-', which argparse would take for an option: glue it to its flag
+    for i in range(len(argv) - 1):
+        if argv[i] == "--state":
+            argv[i : i + 2] = [f"--state={argv[i + 1]}", ""]
+    argv = [a for a in argv if a != ""]
     try:
         args = build_parser().parse_args(argv)
         args.func(args)

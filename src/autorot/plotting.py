@@ -6,7 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["plot_sim6dof", "save_figure"]
+__all__ = ["plot_convergence", "plot_plans", "plot_sim6dof", "save_figure"]
 
 
 def _pyplot():
@@ -109,6 +109,54 @@ def plot_sim6dof(result, path=None, *, title=None):
         or f"6-DOF {hist.vehicle_name}: open loop after engine failure "
         f"(status: {hist.status.name.lower()}, min rotor {100 * min(hist.rotor_fraction):.1f} %)"
     )
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_plans(results, path=None, *, labels=None, title=None):
+    """The paper's Fig. 4 / Fig. 6 layout for one or more planned landings (``PlanResult``): descent rate,
+    forward speed, height and rotor speed against time, with the safe-landing limits."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    labels = labels or [f"plan {i + 1}" for i in range(len(results))]
+    for res, lab in zip(results, labels, strict=True):
+        tr = res.trajectory
+        verdict = "safe" if res.landed_safely else "unsafe"
+        ax[0, 0].plot(tr.t, tr.x[:, 2], label=f"{lab} ({verdict})")
+        ax[0, 1].plot(tr.t, tr.x[:, 1], label=lab)
+        ax[1, 0].plot(tr.t, -tr.x[:, 0], label=lab)
+        ax[1, 1].plot(tr.t, 100.0 * tr.x[:, 5] / res.rotor_speed_nominal, label=lab)
+    ax[0, 0].axhline(2.0, color="0.5", ls=":", lw=0.8)
+    ax[0, 1].axhline(3.0, color="0.5", ls=":", lw=0.8)
+    ax[0, 1].axhline(-3.0, color="0.5", ls=":", lw=0.8)
+    for a, lab in zip(ax.flat, ("descent rate $v_z$ (m/s)", "forward speed $v_x$ (m/s)", "height (m)",
+                                r"rotor speed (% $\Omega_0$)"), strict=True):  # fmt: skip
+        a.set_ylabel(lab)
+        a.set_xlabel("time after engine failure (s)")
+        a.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=8)
+    fig.suptitle(title or "FT-DP landing trajectories (dotted: safe-landing limits)")
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_convergence(histories, path=None, *, labels=None):
+    """The paper's Fig. 3: value norm and relative change against iteration, one line per solve."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    labels = labels or [f"solve {i + 1}" for i in range(len(histories))]
+    for hist, lab in zip(histories, labels, strict=True):
+        it = [h.iteration for h in hist]
+        ax[0].plot(it, [h.value_norm for h in hist], label=lab)
+        ax[1].semilogy(it, [h.rel_residual for h in hist], label=lab)
+    ax[0].set_ylabel(r"$\|v_k\|$")
+    ax[1].set_ylabel(r"$\|v_{k+1} - v_k\| / \|v_{k+1}\|$")
+    for a in ax:
+        a.set_xlabel("iteration k")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
     if path is not None:
         save_figure(fig, path)
     return fig

@@ -100,7 +100,17 @@ def rollout(
         x = x_next
         if box is not None and (np.any(x < box[0]) or np.any(x > box[1])):
             bad = int(np.argmax((x < box[0]) | (x > box[1])))
-            return Rollout(t=np.array(ts), x=np.array(xs), u=np.array(us), termination=Termination.LEFT_BOX,
-                           message=f"left the state box in {State(bad).name} = {x[bad]:.4g} at t = {ts[-1]:.2f} s")
-    return Rollout(t=np.array(ts), x=np.array(xs), u=np.array(us), termination=Termination.TIME_LIMIT,
-                   message=f"still airborne at the time limit t_max = {t_max} s (height {-x[State.Z]:.1f} m)")
+            return Rollout(
+                t=np.array(ts),
+                x=np.array(xs),
+                u=np.array(us),
+                termination=Termination.LEFT_BOX,
+                message=f"left the state box in {State(bad).name} = {x[bad]:.4g} at t = {ts[-1]:.2f} s",
+            )
+    return Rollout(
+        t=np.array(ts),
+        x=np.array(xs),
+        u=np.array(us),
+        termination=Termination.TIME_LIMIT,
+        message=f"still airborne at the time limit t_max = {t_max} s (height {-x[State.Z]:.1f} m)",
+    )

@@ -1,0 +1,121 @@
+"""Landing trajectories from a value function: greedy rollout, smoothing, verdict and cost (planner.md sec. 5)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dp.problem import Problem
+from ..ft import FunctionTrain
+from ..model import State
+from .policy import ValuePolicy
+from .rollout import Termination, rollout
+from .trajectory import Trajectory, trajectory_from_rollout
+
+__all__ = ["PlanResult", "check_initial_state", "plan", "trajectory_cost"]
+
+_NAMES = ("z", "v_x", "v_z", "theta", "q", "Omega")
+_UNITS = ("m", "m/s", "m/s", "deg", "deg/s", "rpm")
+_TO_EDGE = (1.0, 1.0, 1.0, 180 / math.pi, 180 / math.pi, 30 / math.pi)
+
+
+def check_initial_state(x0: np.ndarray, problem: Problem) -> np.ndarray:
+    """The SI state as a float array, or one ``ValueError`` line naming the value outside the box (or NaN)."""
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (6,):
+        raise ValueError(f"the initial state needs 6 values (z, v_x, v_z, theta, q, rotor speed), got {x0.size}")
+    lo, hi = problem.state_lower, problem.state_upper
+    for i in range(6):
+        v, a, b, f = x0[i], lo[i], hi[i], _TO_EDGE[i]
+        if not math.isfinite(v):
+            raise ValueError(f"{_NAMES[i]} = {v}: not a finite number")
+        if not (a - 1e-12 <= v <= b + 1e-12):
+            raise ValueError(
+                f"{_NAMES[i]} = {v * f:.4g} {_UNITS[i]} is outside the value function's box "
+                f"[{a * f:.4g}, {b * f:.4g}] {_UNITS[i]}"
+            )
+    return x0
+
+
+def trajectory_cost(traj: Trajectory, problem: Problem) -> float:
+    """J of planner.md sec. 1 along a trajectory: trapezoid integral of e^{-beta t} g, plus e^{-beta tau} psi."""
+    xn = problem.normalize(traj.x)
+    un = problem.normalize_control(traj.u)
+    g = np.asarray(problem.stage_cost(xn[:-1], un), dtype=float) * np.exp(-problem.discount * traj.t[:-1])
+    g_end = np.asarray(problem.stage_cost(xn[1:], un), dtype=float) * np.exp(-problem.discount * traj.t[1:])
+    running = float(np.sum(0.5 * (g + g_end) * np.diff(traj.t)))
+    end = (
+        float(problem.terminal_cost(xn[-1]))
+        if traj.termination is Termination.TOUCHDOWN
+        else float(problem.exit_cost(xn[-1]))
+    )
+    return running + math.exp(-problem.discount * traj.t[-1]) * end
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanResult:
+    """A planned landing with its verdict (safe landing by eqs 21, 28) and cost."""
+
+    trajectory: Trajectory
+    landed_safely: bool
+    cost: float
+    plan_time_s: float
+    rotor_speed_nominal: float
+
+    @property
+    def min_rotor_pct(self) -> float:
+        return 100.0 * float(np.min(self.trajectory.x[:, State.OMEGA])) / self.rotor_speed_nominal
+
+    def touchdown(self) -> dict | None:
+        x = self.trajectory.touchdown
+        if x is None:
+            return None
+        return {"t_s": float(self.trajectory.t[-1]), "vx_mps": float(x[State.VX]), "vz_mps": float(x[State.VZ]),
+                "theta_deg": math.degrees(x[State.THETA]), "q_degps": math.degrees(x[State.Q]),
+                "rotor_pct": 100.0 * float(x[State.OMEGA]) / self.rotor_speed_nominal}  # fmt: skip
+
+    def to_dict(self) -> dict:
+        """The ``autorot plan --json`` object (design.md)."""
+        x0 = self.trajectory.x[0]
+        return {
+            "initial_state": {
+                "z_m": float(x0[0]),
+                "vx_mps": float(x0[1]),
+                "vz_mps": float(x0[2]),
+                "theta_deg": math.degrees(x0[3]),
+                "q_degps": math.degrees(x0[4]),
+                "rotor_rpm": float(x0[5]) * 30 / math.pi,
+            },  # fmt: skip
+            "touchdown": self.touchdown(),
+            "landed_safely": self.landed_safely,
+            "min_rotor_pct": self.min_rotor_pct,
+            "cost": self.cost,
+            "plan_time_s": self.plan_time_s,
+            "trajectory_points": int(len(self.trajectory.t)),
+            "termination": self.trajectory.termination.value,
+            "message": self.trajectory.message,
+        }
+
+
+def plan(
+    x0: np.ndarray,
+    problem: Problem,
+    value: FunctionTrain | ValuePolicy,
+    *,
+    dt: float = 0.05,
+    t_max: float = 40.0,
+    n_points: int = 20,
+) -> PlanResult:
+    """Greedy landing trajectory from the SI state ``x0`` under ``value``'s implicit policy (planner.md sec. 5)."""
+    x0 = check_initial_state(x0, problem)
+    policy = value if isinstance(value, ValuePolicy) else ValuePolicy(problem, value)
+    t0 = time.perf_counter()
+    r = rollout(x0, policy, problem.model, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
+    traj = trajectory_from_rollout(r, n_points)
+    elapsed = time.perf_counter() - t0
+    safe = r.termination is Termination.TOUCHDOWN and bool(problem.is_safe_landing(r.x[-1]))
+    return PlanResult(trajectory=traj, landed_safely=safe, cost=trajectory_cost(traj, problem), plan_time_s=elapsed,
+                      rotor_speed_nominal=problem.model.vehicle.rotor_speed_nominal)  # fmt: skip

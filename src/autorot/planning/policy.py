@@ -1,0 +1,73 @@
+"""The implicit greedy policy of a value function at any state (planner.md sec. 5; c3sc's controller).
+
+At a state x (off the grid in general) the Bellman objective of the Markov chain is formed on the stencil
+x +- h_i e_i, with h_i the grid spacing of the cell containing x, and the values there interpolated from the
+function train (multilinear hat basis, clamped to the box); a stencil point beyond a non-ground face of the box
+counts as an exit at the problem's exit cost. The control minimising it is found by the same deterministic
+search as in the Bellman operator (:func:`autorot.dp.bellman.search_controls`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dp.bellman import ControlSearch, CountingDrift, search_controls, slot_values
+from ..dp.mca import DEFAULT_MAX_DT, NodeGeometry
+from ..dp.problem import Problem
+from ..ft import FunctionTrain
+
+__all__ = ["ValuePolicy"]
+
+
+class ValuePolicy:
+    """Feedback ``u = policy(x)`` (SI units, batched over leading axes) from a value function of ``problem``."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        value: FunctionTrain,
+        *,
+        search: ControlSearch = ControlSearch(),  # noqa: B008 (frozen)
+        max_dt: float = DEFAULT_MAX_DT,
+    ) -> None:
+        if value.grid.ndim != 6:
+            raise ValueError(f"the value function has {value.grid.ndim} dimensions, the problem 6")
+        self.problem, self.value, self.search, self.max_dt = problem, value, search, max_dt
+        self._lower = np.asarray(problem.lower, dtype=float)
+        self._upper = np.asarray(problem.upper, dtype=float)
+        self.drift_evaluations = 0
+
+    def _geometry(self, xn: np.ndarray) -> tuple[NodeGeometry, np.ndarray]:
+        n, d = xn.shape
+        hf = np.empty((n, d))
+        for i, nodes in enumerate(self.value.grid.nodes):
+            cell = np.clip(np.searchsorted(nodes, xn[:, i], side="right") - 1, 0, len(nodes) - 2)
+            hf[:, i] = nodes[cell + 1] - nodes[cell]
+        stencil = np.repeat(xn[:, None, :], 2 * d + 1, axis=1)
+        for i in range(d):
+            stencil[:, 2 * i, i] += hf[:, i]
+            stencil[:, 2 * i + 1, i] -= hf[:, i]
+        outside = np.any((stencil < self._lower - 1e-12) | (stencil > self._upper + 1e-12), axis=2)
+        beyond_ground = stencil[..., 0] >= 0.0  # the ground face is absorbing with psi, held by the train
+        exits = outside & ~beyond_ground if self.problem.faces == "absorbing" else np.zeros_like(outside)
+        geo = NodeGeometry(indices=np.zeros((n, d), dtype=np.int64), points=xn, neighbours=None, exits=exits,
+                           h_forward=hf, h_backward=hf.copy(), absorbing=np.zeros(n, dtype=bool))  # fmt: skip
+        return geo, stencil
+
+    def normalized(self, xn: np.ndarray) -> np.ndarray:
+        """Greedy normalised controls (n, 2) at normalised states (n, 6) inside the box."""
+        xn = np.atleast_2d(np.asarray(xn, dtype=float))
+        geo, stencil = self._geometry(xn)
+        v = self.value.evaluate(stencil.reshape(-1, xn.shape[1])).reshape(stencil.shape[:2])
+        exit_values = np.asarray(self.problem.exit_cost(xn), dtype=float)
+        counter = CountingDrift(self.problem, xn)
+        u, _, _ = search_controls(self.problem, geo, slot_values(geo, v, exit_values), self.search, self.max_dt,
+                                  counter)  # fmt: skip
+        self.drift_evaluations += counter.evaluations
+        return u
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Greedy SI controls at SI states (..., 6) -> (..., 2)."""
+        x = np.asarray(x, dtype=float)
+        u = self.normalized(self.problem.normalize(x.reshape(-1, 6)))
+        return self.problem.denormalize_control(u).reshape(*x.shape[:-1], 2)

@@ -1,0 +1,77 @@
+"""The implicit greedy policy, the planner's verdict and cost, and `autorot plan`."""
+
+import json
+
+import numpy as np
+import pytest
+
+from autorot.cli import main
+from autorot.dp import Problem, bellman
+from autorot.dp.ftsolve import FTSettings, solve_ft
+from autorot.ft import Grid
+from autorot.io import SolveSpec, ValueFile, save_value
+from autorot.planning.cases import CASES, case_state
+from autorot.planning.planner import check_initial_state, plan, trajectory_cost
+from autorot.planning.policy import ValuePolicy
+
+PROBLEM = Problem()
+
+
+@pytest.fixture(scope="module")
+def value():
+    grid = Grid(nodes=[np.linspace(lo, hi, 5) for lo, hi in zip(PROBLEM.lower, PROBLEM.upper, strict=True)])
+    return solve_ft(PROBLEM, grid, max_iterations=3, settings=FTSettings(r_max=3, cross_sweeps=1)).value
+
+
+def test_policy_at_a_grid_node_is_the_bellman_greedy_control(value, rng):
+    # at interior nodes the off-grid stencil is the node's own neighbours: the same minimisation exactly
+    idx = rng.integers(1, 4, size=(20, 6))
+    idx[:, 0] = rng.integers(0, 4, size=20)  # not on the ground (index 4 is z = 0)
+    ref = bellman(PROBLEM, value.grid, idx, value.evaluate_indices).controls
+    pol = ValuePolicy(PROBLEM, value)
+    u = pol.normalized(value.grid.points(idx))
+    interior = idx[:, 0] > 0  # the bottom z face is an exit for the grid, for the stencil only beyond it
+    assert np.allclose(u[interior], ref[interior], atol=1e-12)
+
+
+def test_plan_verdict_cost_and_keys(value):
+    res = plan(case_state("1", PROBLEM.model.vehicle), PROBLEM, value)
+    d = res.to_dict()
+    assert set(d) >= {"initial_state", "touchdown", "landed_safely", "min_rotor_pct", "cost", "plan_time_s",
+                      "trajectory_points"}  # fmt: skip
+    if d["touchdown"] is not None:
+        td = res.trajectory.x[-1]
+        assert d["landed_safely"] == bool(PROBLEM.is_safe_landing(td))
+    assert d["cost"] == pytest.approx(trajectory_cost(res.trajectory, PROBLEM))
+    assert d["trajectory_points"] == len(res.trajectory.t) > 1
+
+
+def test_bad_initial_states_are_one_line_errors():
+    v = PROBLEM.model.vehicle
+    with pytest.raises(ValueError, match=r"z = -200 m is outside the value function's box \[-120, 0\] m"):
+        check_initial_state(np.array([-200.0, 0, 0, 0, 0, v.rotor_speed_nominal]), PROBLEM)
+    with pytest.raises(ValueError, match="v_x = nan"):
+        check_initial_state(np.array([-50.0, np.nan, 0, 0, 0, v.rotor_speed_nominal]), PROBLEM)
+    with pytest.raises(ValueError, match="unknown case '9'"):
+        case_state("9", v)
+    assert set(CASES) == {"1", "2", "3", "4", "6a", "6b", "6c", "6dof"}
+
+
+def test_plan_cli(capsys, tmp_path, value):
+    vf = tmp_path / "v.npz"
+    save_value(vf, ValueFile(value=value, problem_digest=PROBLEM.digest, spec=SolveSpec(levels=(5,), r_max=3),
+                             status="max_iterations", level=0, history=(), complete=True))  # fmt: skip
+    csv, png = tmp_path / "p.csv", tmp_path / "p.png"
+    code = main(["plan", "--state", "-40,15,2,-3,0,235", "--value", str(vf), "--json", "--csv", str(csv),
+                 "--plot", str(png)])  # fmt: skip
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["initial_state"]["z_m"] == -40.0 and r["initial_state"]["rotor_rpm"] == pytest.approx(235.0)
+    assert csv.read_text().splitlines()[1].startswith("t_s,") and png.stat().st_size > 1000
+    code = main(["plan", "--state", "-200,0,0,0,0,235", "--value", str(vf)])
+    out, err = capsys.readouterr()
+    assert code == 2 and "outside the value function's box" in err and err.count("\n") == 1
+    code = main(["plan", "--case", "1", "--value", str(vf), "--vehicle", str(tmp_path / "none.toml")])
+    out, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1
