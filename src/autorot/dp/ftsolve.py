@@ -93,9 +93,9 @@ class FTIteration:
     iteration: int
     level: int  # index of the multigrid level (0 for a single-level solve)
     kind: str  # "bellman" or "policy"
-    abs_residual: float  # ||V_k+1 - V_k|| (Frobenius norm of grid values)
-    rel_residual: float  # abs_residual / ||V_k+1||
-    value_norm: float  # ||V_k+1||
+    abs_residual: float  # RMS over the grid nodes of V_k+1 - V_k (Frobenius norm / sqrt(nodes): level-independent)
+    rel_residual: float  # abs_residual / value_norm
+    value_norm: float  # RMS of V_k+1 over the grid nodes
     ranks: tuple[int, ...]
     node_evaluations: int  # distinct grid nodes at which the operator (T or T_pi) was applied
     bellman_nodes: int  # of which with a control search (the Bellman operator proper)
@@ -265,8 +265,9 @@ def solve_ft(
             res = cross(box, grid, r_max=settings.r_max, tol=settings.cross_tol, max_sweeps=settings.cross_sweeps,
                         start=pivots, rng=settings.seed + k)  # fmt: skip
             new = res.train
-            norm = new.norm()
-            diff = (new - v).norm()
+            rms = 1.0 / np.sqrt(float(grid.size))
+            norm = new.norm() * rms
+            diff = (new - v).norm() * rms
             rec = FTIteration(iteration=first_iteration + k, level=level, kind=kind, abs_residual=diff,
                               rel_residual=diff / norm if norm > 0 else float("inf"), value_norm=norm,
                               ranks=new.ranks, node_evaluations=counters.nodes, bellman_nodes=counters.bellman_nodes,
