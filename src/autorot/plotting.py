@@ -6,7 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["plot_convergence", "plot_plans", "plot_sim6dof", "save_figure"]
+__all__ = ["plot_convergence", "plot_plans", "plot_sim6dof", "plot_tracking", "save_figure"]
 
 
 def _pyplot():
@@ -157,6 +157,102 @@ def plot_convergence(histories, path=None, *, labels=None):
         a.set_xlabel("iteration k")
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+def plot_tracking(result, path=None, *, title=None):
+    """The paper's Fig. 7 for a tracked 6-DOF landing (a ``TrackResult`` of :func:`autorot.tracking.tracker.track`).
+
+    Panels (2 x 2, edge units, against time after the engine failure): Euler angles, rotor speed, body
+    velocities, height of the lowest wheel. Black: the 6-DOF simulation; red: the references the controller
+    tracks (height and the heading/attitude and body-velocity references); blue: the part flown after the
+    reset to the slow-landing mode. Saves atomically (:func:`save_figure`) when ``path`` is given.
+
+    Parameters
+    ----------
+    result : TrackResult
+    path : path-like, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import numpy as np
+
+    from .sim6dof import State
+
+    plt = _pyplot()
+    hist, log = result.history, result.log
+    t = hist.t
+    eul = np.degrees(hist.euler)
+    vb = hist.x[:, State.U : State.W + 1]  # body velocity (u, v, w)
+    t_reset = log.reset_time
+    after = t >= t_reset if t_reset is not None else np.zeros(t.shape, dtype=bool)
+    la = log.t >= t_reset if t_reset is not None else np.zeros(log.t.shape, dtype=bool)
+
+    def draw(ax, x, y, mask, yref=None, label=""):
+        ax.plot(x[~mask], y[~mask], "k-", lw=1.2, label=f"{label} (6-DOF)" if label else "6-DOF")
+        if mask.any():
+            ax.plot(x[mask], y[mask], "b-", lw=1.6, label="after slow-landing reset" if label == "" else None)
+        if yref is not None:
+            ax.plot(log.t[~la], yref[~la], "r--", lw=1.0, label="reference" if label == "" else None)
+            if la.any():
+                ax.plot(log.t[la], yref[la], "r:", lw=1.0)
+
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
+    a = ax[0, 0]
+    names = (r"$\phi$", r"$\theta$", r"$\psi$")
+    styles = ("-", "--", ":")
+    for k in range(3):
+        a.plot(t, eul[:, k], "k" + styles[k], lw=1.2, label=names[k])
+        a.plot(log.t, np.degrees(log.attitude_ref[:, k]), "r" + styles[k], lw=0.9, label=names[k] + " ref")
+    if after.any():
+        a.plot(t[after], eul[after, 1], "b--", lw=1.6)
+    a.set_ylabel("Euler angles (deg)")
+    a.legend(fontsize=7, ncol=2)
+    a = ax[0, 1]
+    draw(a, t, 100.0 * hist.rotor_fraction, after)
+    a.axhline(75.0, color="0.6", lw=0.8, ls=":")
+    a.set_ylabel(r"rotor speed (% $\Omega_0$)")
+    a.legend(fontsize=7)
+    a = ax[1, 0]
+    comp = (r"$v_{xb}$", r"$v_{yb}$", r"$v_{zb}$")
+    for k in range(3):
+        a.plot(t, vb[:, k], "k" + styles[k], lw=1.2, label=comp[k])
+        a.plot(log.t, log.vb_ref[:, k], "r" + styles[k], lw=0.9, label=comp[k] + " ref")
+    if after.any():
+        for k in range(3):
+            a.plot(t[after], vb[after, k], "b" + styles[k], lw=1.6)
+    a.set_ylabel("body velocity (m/s)")
+    a.legend(fontsize=7, ncol=2)
+    a = ax[1, 1]
+    a.plot(t, hist.height, color="0.6", lw=0.9, label="lowest wheel")
+    draw(a, log.t, log.height, la, log.ref_height)
+    a.set_ylabel("height (m)")
+    a.legend(fontsize=7)
+    for a in ax[1]:
+        a.set_xlabel("time after engine failure (s)")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+        if t_reset is not None:
+            a.axvline(t_reset, color="b", lw=0.8)
+    d = result.to_dict()
+    td = d["touchdown"]
+    summary = (
+        "no touchdown"
+        if td is None
+        else f"touchdown v_z {td['vz_mps']:.2f} m/s, v_xb {td['vxb_mps']:.2f} m/s, "
+        f"θ {td['theta_deg']:.1f}°, φ {td['phi_deg']:.1f}°, Ω {td['rotor_pct']:.0f} %"
+    )
+    fig.suptitle(
+        title
+        or f"6-DOF {hist.vehicle_name} tracking a planned autorotation (ADRC): {summary}; "
+        f"{'safe' if d['landed_safely'] else 'NOT safe'}, min rotor {d['min_rotor_pct']:.0f} %",
+        fontsize=10,
+    )
     if path is not None:
         save_figure(fig, path)
     return fig

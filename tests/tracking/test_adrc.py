@@ -361,9 +361,7 @@ def test_han_nonlinear_eso_with_table4_gains_matches_its_linearisation():
 
 def test_eso_generic_order_and_b0_path():
     # 3rd-order ESO of a 2nd-order channel: |b0| u enters z2 (the last non-extended state)
-    z = eso_step(
-        np.zeros(3), 0.0, 1.0, beta=[1.0, 1.0, 1.0], b0=-2.0, h=0.1, delta=0.6, alpha=[1.0, 1.0, 1.0]
-    )
+    z = eso_step(np.zeros(3), 0.0, 1.0, beta=[1.0, 1.0, 1.0], b0=-2.0, h=0.1, delta=0.6, alpha=[1.0, 1.0, 1.0])
     np.testing.assert_allclose(z, [0.0, 0.2, 0.0])
 
 
@@ -569,9 +567,7 @@ def test_config_is_frozen_and_read_only():
 # Input validation
 # ----------------------------------------------------------------------------------------------------------
 
-_GOOD = dict(
-    h=0.01, b0=2.0, td_r=100.0, eso_beta=(100, 300, 1000, 1800), nlsef_beta=(1, 1, 1), nlsef_alpha=(1, 1, 1)
-)
+_GOOD = dict(h=0.01, b0=2.0, td_r=100.0, eso_beta=(100, 300, 1000, 1800), nlsef_beta=(1, 1, 1), nlsef_alpha=(1, 1, 1))
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,345 @@
+"""Tests of the trajectory tracker (spec tracking_and_sixdof.md part A, paper Fig. 1, eq 26, sec. 5.2).
+
+Kinds: exactness (the body-velocity rotation against the simulator's own quaternion kinematics, to round-off),
+properties (orthonormality over the attitude range, bumpless start, latched reset, no NaN), closed loop on the
+6-DOF model (power-on constant-velocity tracking), and input validation (one-line errors).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from autorot.planning import Termination, Trajectory
+from autorot.sim6dof import State, earth_velocity, euler_angles
+from autorot.sim6dof.rigid_body import quat_from_euler
+from autorot.tracking._gains import default_gains_path
+from autorot.tracking.tracker import (
+    Measurement,
+    Reference,
+    SafeLandingLimits,
+    Tracker,
+    TrackerError,
+    TrackerGains,
+    TrackerMode,
+    body_velocity_rotation,
+    constant_velocity_trajectory,
+    load_gains,
+    sample_reference,
+    scheduled_autorotation,
+    track,
+)
+
+angles = st.floats(-math.pi / 2 + 1e-3, math.pi / 2 - 1e-3)  # 3-2-1 Euler angles away from gimbal lock
+headings = st.floats(-math.pi, math.pi)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# eq 26: the body-velocity reference rotation
+# ----------------------------------------------------------------------------------------------------------
+
+
+@given(phi=angles, theta=angles, psi=headings)
+def test_rotation_is_proper(phi, theta, psi):
+    r = body_velocity_rotation(phi, theta, psi)
+    # orthonormal rows/columns and det +1, to a few ulps of the entries (|r_ij| <= 1)
+    assert np.allclose(r @ r.T, np.eye(3), atol=1e-14)
+    assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-14)
+
+
+@given(phi=angles, theta=angles, psi=headings, v=st.lists(st.floats(-30.0, 30.0), min_size=3, max_size=3))
+def test_rotation_matches_the_simulators_earth_velocity(phi, theta, psi, v):
+    """R(φ, θ, ψ) undoes the simulator's body→earth quaternion rotation: an independent construction."""
+    x = np.zeros(35)
+    x[State.Q0 : State.Q3 + 1] = quat_from_euler(phi, theta, psi)
+    x[State.U : State.W + 1] = v
+    eul = euler_angles(x)
+    assert np.allclose(eul, (phi, theta, psi), atol=1e-9)
+    assert np.allclose(body_velocity_rotation(*eul) @ earth_velocity(x), v, atol=1e-12)
+
+
+def test_rotation_reduces_to_the_printed_matrix_only_at_zero_roll():
+    th = math.radians(12.0)
+
+    def printed(phi, theta):  # the paper's eq 26 as printed
+        c, s = math.cos(theta), math.sin(theta)
+        return np.array([[c, 0.0, -s], [0.0, math.cos(phi), 0.0], [s, 0.0, c]])
+
+    assert np.allclose(body_velocity_rotation(0.0, th, 0.0), printed(0.0, th), atol=1e-15)
+    p = printed(math.radians(10.0), th)
+    assert not np.allclose(p @ p.T, np.eye(3), atol=1e-3)  # not a rotation once the aircraft rolls
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The controller step: bumpless start, slow-landing reset, robustness
+# ----------------------------------------------------------------------------------------------------------
+
+U_TRIM = np.radians([5.22, 1.70, 0.58, 3.99])  # the 6-DOF trim at 20 m/s (rounded), rad
+
+
+def _level_measurement(height, *, vz=0.0, theta=-3.2, phi=-1.0):
+    eul = np.radians([phi, theta, 0.0])
+    v_earth = np.array([20.0, 0.0, vz])
+    v_body = body_velocity_rotation(*eul) @ v_earth
+    return Measurement(height=height, track_height=height, y=0.0, v_earth=v_earth, v_body=v_body, euler=eul,
+                       rates=np.zeros(3))  # fmt: skip
+
+
+def test_bumpless_start_holds_the_trim_controls():
+    trk = Tracker(gains=load_gains(), u_trim=U_TRIM)
+    m = _level_measurement(50.0)
+    s = trk.initial_state(m)
+    ref = lambda tau: Reference(x=20.0 * tau, z=-50.0, vx=20.0, vz=0.0)  # noqa: E731
+    for _ in range(20):  # the aircraft is exactly on the reference: nothing may move (up to round-off)
+        s, u, _log = trk.step(s, ref, m)
+    assert np.allclose(u, U_TRIM, atol=1e-9)
+    assert s.mode is TrackerMode.TRACKING
+
+
+def test_reset_to_slow_landing_at_one_metre_is_latched():
+    g = load_gains()
+    assert g.slow_landing.reset_height == 1.0  # paper sec. 5.2
+    trk = Tracker(gains=g, u_trim=U_TRIM)
+    ref = lambda tau: Reference(x=20.0 * tau, z=-1.0, vx=20.0, vz=2.0)  # noqa: E731
+    s = trk.initial_state(_level_measurement(1.05, vz=2.0, theta=8.0))
+    s, _, log = trk.step(s, ref, _level_measurement(1.05, vz=2.0, theta=8.0))
+    assert log.mode is TrackerMode.TRACKING
+    theta_before = s.command[0, 0]
+    s, _, log = trk.step(s, ref, _level_measurement(1.0, vz=2.0, theta=8.0))
+    assert log.mode is TrackerMode.SLOW_LANDING
+    # the vertical reference is now the slow descent rate, the horizontal one the measured velocity
+    assert log.v_ref[2] == pytest.approx(g.slow_landing.descent_rate)
+    assert log.v_ref[0] == pytest.approx(20.0)
+    # the pitch reference moves toward slow_landing.theta at no more than attitude_rate
+    thetas = [theta_before, s.command[0, 0]]
+    for _ in range(200):
+        s, _, log = trk.step(s, ref, _level_measurement(1.5, vz=2.0, theta=8.0))  # higher again: still latched
+        assert log.mode is TrackerMode.SLOW_LANDING
+        thetas.append(s.command[0, 0])
+    steps = np.abs(np.diff(thetas))
+    assert np.all(steps <= g.slow_landing.attitude_rate * trk.h * (1 + 1e-12))
+    assert thetas[-1] == pytest.approx(g.slow_landing.theta, abs=1e-12)
+
+
+def test_pitch_limit_shrinks_near_the_ground():
+    g = load_gains()
+    trk = Tracker(gains=g, u_trim=U_TRIM)
+    sl = g.slow_landing
+    assert trk.theta_limit(sl.envelope_height + 5.0) == pytest.approx(g.limits.theta)
+    assert trk.theta_limit(sl.reset_height) == pytest.approx(sl.theta_max)
+    mid = 0.5 * (sl.envelope_height + sl.reset_height)
+    assert trk.theta_limit(mid) == pytest.approx(0.5 * (g.limits.theta + sl.theta_max))
+
+
+@settings(max_examples=60)
+@given(
+    height=st.floats(0.0, 100.0),
+    v=st.lists(st.floats(-25.0, 25.0), min_size=3, max_size=3),
+    eul=st.lists(st.floats(-0.6, 0.6), min_size=3, max_size=3),
+    rates=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+)
+def test_step_stays_finite_and_within_limits(height, v, eul, rates):
+    g = load_gains()
+    trk = Tracker(gains=g, u_trim=U_TRIM)
+    v_body = body_velocity_rotation(*eul) @ np.array(v)
+    m = Measurement(height=height, track_height=height, y=3.0, v_earth=np.array(v), v_body=v_body,
+                    euler=np.array(eul), rates=np.array(rates))  # fmt: skip
+    s = trk.initial_state(_level_measurement(50.0))
+    ref = lambda tau: Reference(x=0.0, z=-40.0, vx=15.0, vz=8.0)  # noqa: E731
+    for _ in range(30):
+        s, u, _log = trk.step(s, ref, m)
+    assert np.all(np.isfinite(u))
+    lim = g.limits
+    assert lim.collective_min <= u[0] <= lim.collective_max
+    assert np.all(np.abs(u[1:3]) <= lim.cyclic) and abs(u[3]) <= lim.pedal
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Closed loop on the 6-DOF model, engine on
+# ----------------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def power_on_run(vehicle, model, trim20):
+    """Level flight at 20 m/s asked to enter a steady 1.5 m/s descent at the same speed, rotor governed."""
+    traj = constant_velocity_trajectory(height=60.0, speed=20.0, duration=8.0, descent_rate=1.5)
+    return track(traj, vehicle, engine_failure=False, extra_time_s=0.0, model=model, trim=trim20)
+
+
+def test_power_on_constant_velocity_tracking_has_small_steady_error(power_on_run):
+    res = power_on_run
+    log = res.log
+    late = log.t >= 5.0  # the descent is established within ~3 s (vertical channel ω_c = 2 rad/s)
+    # tolerances: a few % of the 1.5 m/s step, and the height error its integral leaves
+    assert np.max(np.abs(log.v_earth[late, 2] - 1.5)) < 0.3
+    assert np.max(np.abs(log.v_earth[late, 0] - 20.0)) < 0.3
+    assert np.max(np.abs(log.v_earth[late, 1])) < 0.3
+    assert np.max(np.abs(log.height[late] - log.ref_height[late])) < 1.0
+    assert res.touchdown is None and res.min_rotor_pct == pytest.approx(100.0)
+    eul = np.degrees(res.history.euler)
+    assert np.max(np.abs(eul[:, 2])) < 3.0  # the yaw stabiliser holds the heading
+    # the controller runs every 3rd simulator step (5 deg of azimuth each): 10.6 ms, the paper's ~0.01 s
+    assert res.controller_period == pytest.approx(3 * math.radians(5.0) / res.history.rotor_speed_nominal)
+
+
+def test_to_dict_has_exactly_the_cli_contract_keys(power_on_run):
+    d = power_on_run.to_dict()
+    assert sorted(d) == sorted(["touchdown", "landed_safely", "min_rotor_pct", "rms_tracking_error", "sim_time_s",
+                                "wall_time_s"])  # fmt: skip
+    assert d["touchdown"] is None and d["landed_safely"] is False
+    assert sorted(d["rms_tracking_error"]) == ["height_m", "vx_mps", "vy_mps", "vz_mps"]
+    assert all(math.isfinite(v) for v in d["rms_tracking_error"].values())
+
+
+def test_plot_tracking_writes_a_figure(power_on_run, tmp_path):
+    pytest.importorskip("matplotlib")
+    from autorot.plotting import plot_tracking
+
+    out = plot_tracking(power_on_run, tmp_path / "track.png")
+    assert (tmp_path / "track.png").stat().st_size > 10_000
+    assert len(out.axes) >= 4
+    assert not list(tmp_path.glob(".*tmp*"))  # atomic write leaves no temporary file
+
+
+# ----------------------------------------------------------------------------------------------------------
+# References and safe-landing criteria
+# ----------------------------------------------------------------------------------------------------------
+
+
+def test_reference_is_held_beyond_its_ends():
+    tr = constant_velocity_trajectory(height=30.0, speed=10.0, duration=2.0, descent_rate=1.0)
+    end = sample_reference(tr, 2.0)
+    late = sample_reference(tr, 3.0)
+    assert late.vx == pytest.approx(end.vx) and late.vz == pytest.approx(end.vz) and late.z == pytest.approx(end.z)
+    assert late.x == pytest.approx(end.x + 10.0)
+    assert sample_reference(tr, -1.0) == sample_reference(tr, 0.0)
+
+
+def test_scheduled_autorotation_lands_in_the_3dof_model():
+    tr = scheduled_autorotation()
+    assert tr.termination is Termination.TOUCHDOWN
+    assert tr.x[0, 0] == -55.0 and tr.x[0, 1] == 20.0  # the paper's s0 (eq 30)
+
+
+def test_safe_landing_check():
+    from autorot.sim6dof import TouchdownState
+
+    lim = SafeLandingLimits()
+    td = TouchdownState(t=7.0, vxb=-0.14, vyb=0.42, vz=1.15, phi=math.radians(3.21), theta=math.radians(-2.33),
+                        rotor_fraction=0.8)  # the paper's touchdown  # fmt: skip
+    assert lim.check(td, 0.75)
+    assert not lim.check(td, 0.69)  # the rotor fell below 70 % on the way
+    assert not lim.check(dataclasses.replace(td, vz=2.1), 0.75)
+    assert not lim.check(dataclasses.replace(td, vxb=-3.1), 0.75)
+    assert not lim.check(dataclasses.replace(td, phi=math.radians(10.5)), 0.75)
+    assert not lim.check(None, 0.9)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Gains file and input validation
+# ----------------------------------------------------------------------------------------------------------
+
+
+def test_every_gain_carries_the_papers_value_and_a_reason():
+    raw = tomllib.loads(default_gains_path().read_text(encoding="utf-8"))
+    entries = 0
+    for section, table in raw.items():
+        if section == "format":
+            continue
+        tables = table.values() if section in ("adrc", "inner") else [table]
+        for tab in tables:
+            for name, entry in tab.items():
+                entries += 1
+                assert "paper" in entry, f"{section}.{name}"
+                assert len(entry.get("reason", "")) > 15, f"{section}.{name} needs a reason"
+    assert entries >= 40
+
+
+def _write_gains(tmp_path: Path, edit) -> Path:
+    text = default_gains_path().read_text(encoding="utf-8")
+    p = tmp_path / "gains.toml"
+    p.write_text(edit(text), encoding="utf-8")
+    return p
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.replace('format = "autorot-tracker-gains/1"', 'format = "x/0"'), "format"),
+        (lambda t: t.replace("k_z = {", "k_zz = {", 1), "k_z"),
+        (lambda t: t.replace('unit = "m/s^2/rad"', 'unit = "m/s^2"', 1), "unit"),
+        (lambda t: t.replace("[adrc.vyb]\nb0 = { value = ", "[adrc.vyb]\nb0 = { value = -"), "b0"),
+        (lambda t: t + "\n[adrc.vzb.extra]\n", "unknown field"),
+        (lambda t: t + "\nbroken = [\n", "not valid TOML"),
+    ],
+)
+def test_bad_gains_files_give_one_line_errors(tmp_path, edit, message):
+    p = _write_gains(tmp_path, edit)
+    with pytest.raises(TrackerError) as exc:
+        load_gains(p)
+    text = str(exc.value)
+    assert "\n" not in text and message.lower() in text.lower()
+
+
+def test_gain_dataclasses_validate():
+    g = load_gains()
+    with pytest.raises(TrackerError, match="omega_c"):
+        dataclasses.replace(g.vxb, omega_c=0.0)
+    with pytest.raises(TrackerError, match="collective_min"):
+        dataclasses.replace(g.limits, collective_min=0.3, collective_max=0.2)
+    with pytest.raises(TrackerError, match="envelope_height"):
+        dataclasses.replace(g.slow_landing, envelope_height=0.5)
+    with pytest.raises(TrackerError, match="TrackerGains.vxb"):
+        dataclasses.replace(g, vxb=g.roll)
+    with pytest.raises(TrackerError, match="u_trim"):
+        Tracker(gains=g, u_trim=np.zeros(3))
+    assert isinstance(g, TrackerGains)
+
+
+def _traj_with(**changes) -> Trajectory:
+    tr = constant_velocity_trajectory(height=30.0, speed=20.0, duration=2.0)
+    return dataclasses.replace(tr, **changes)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (dict(trajectory="not a trajectory"), "Trajectory"),
+        (dict(vehicle="s58"), "Vehicle"),
+        (dict(gains={"k_z": 1.0}), "TrackerGains"),
+        (dict(extra_time_s=-1.0), "extra_time_s"),
+        (dict(extra_time_s=100.0), "extra_time_s"),
+    ],
+)
+def test_track_rejects_bad_arguments_in_one_line(vehicle, kwargs, message):
+    args = dict(trajectory=_traj_with(), vehicle=vehicle) | kwargs
+    with pytest.raises(TrackerError) as exc:
+        track(args.pop("trajectory"), args.pop("vehicle"), **args)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_track_rejects_bad_trajectories(vehicle):
+    tr = _traj_with()
+    fast = tr.x.copy()
+    fast[:, 1] = 70.0
+    low = tr.x.copy()
+    low[:, 0] = -0.5
+    shifted = tr.t + 1.0
+    nan = tr.x.copy()
+    nan[3, 2] = np.nan
+    for bad, message in [
+        (dataclasses.replace(tr, x=fast), "trim range [0, 60] m/s"),
+        (dataclasses.replace(tr, x=low), "reset height"),
+        (dataclasses.replace(tr, t=shifted), "start at t = 0"),
+        (dataclasses.replace(tr, x=nan), "finite"),
+        (dataclasses.replace(tr, t=tr.t[:1], x=tr.x[:1]), ">= 2 samples"),
+    ]:
+        with pytest.raises(TrackerError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            track(bad, vehicle)
