@@ -26,3 +26,19 @@ def strict_numpy():
         yield
     finally:
         np.seterr(**old)
+
+
+@pytest.fixture(scope="session")
+def vehicle():
+    """The S-58 vehicle file (shared by the 6-DOF and tracker tests)."""
+    from autorot import load_vehicle
+
+    return load_vehicle("s58")
+
+
+@pytest.fixture(scope="session")
+def model(vehicle):
+    """The 6-DOF S-58 model, built once per session."""
+    from autorot.sim6dof import HelicopterModel
+
+    return HelicopterModel.from_vehicle(vehicle)

@@ -8,20 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from autorot import load_vehicle
-from autorot.sim6dof import HelicopterModel, trim_level_flight
+from autorot.sim6dof import trim_level_flight
 
 sys.path.insert(0, str(Path(__file__).parent))  # reference_3dof helper
-
-
-@pytest.fixture(scope="session")
-def vehicle():
-    return load_vehicle("s58")
-
-
-@pytest.fixture(scope="session")
-def model(vehicle):
-    return HelicopterModel.from_vehicle(vehicle)
 
 
 @pytest.fixture(scope="session")

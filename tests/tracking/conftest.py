@@ -2,18 +2,7 @@
 
 import pytest
 
-from autorot import load_vehicle
-from autorot.sim6dof import HelicopterModel, trim_level_flight
-
-
-@pytest.fixture(scope="session")
-def vehicle():
-    return load_vehicle("s58")
-
-
-@pytest.fixture(scope="session")
-def model(vehicle):
-    return HelicopterModel.from_vehicle(vehicle)
+from autorot.sim6dof import trim_level_flight
 
 
 @pytest.fixture(scope="session")
