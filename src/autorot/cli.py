@@ -171,11 +171,13 @@ def _cmd_solve(args: argparse.Namespace) -> None:
     def progress(rec) -> None:
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}", rank=max(rec.ranks))
+            bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}",
+                            holdout=f"{rec.holdout_residual:.1e}", rank=max(rec.ranks))  # fmt: skip
         else:
             sys.stderr.write(
                 f"iteration {rec.iteration} (N = {spec.levels[rec.level]}, {rec.kind}): relative "
-                f"change {rec.rel_residual:.3e}, max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n"
+                f"change {rec.rel_residual:.3e}, holdout residual {rec.holdout_residual:.3e}, "
+                f"max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n"
             )
 
     try:
@@ -193,6 +195,7 @@ def _cmd_solve(args: argparse.Namespace) -> None:
         "levels": list(spec.levels),
         "iterations": len(h),
         "residuals": [x.rel_residual for x in h],
+        "holdout_residuals": [x.holdout_residual if math.isfinite(x.holdout_residual) else None for x in h],
         "ranks": list(vf.value.ranks),
         "solve_time_s": sum(x.wall_time_s for x in h),
         "bellman_evaluations": sum(x.bellman_nodes for x in h),

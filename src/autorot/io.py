@@ -229,7 +229,8 @@ def default_value(
     say(f"autorot: no value function for this problem yet; solving it once (levels "
         f"{','.join(map(str, spec.levels))}, rank <= {spec.r_max}) into {cached}")  # fmt: skip
     return solve_to_file(problem, cached, spec, progress=lambda rec: say(
-        f"  iteration {rec.iteration} ({rec.kind}): relative change {rec.rel_residual:.2e}"))  # fmt: skip
+        f"  iteration {rec.iteration} ({rec.kind}): relative change {rec.rel_residual:.2e}, "
+        f"holdout residual {rec.holdout_residual:.2e}"))  # fmt: skip
 
 
 def _partial_path(path: Path) -> Path:

@@ -74,6 +74,21 @@ def test_full_rank_ft_policy_iteration_reaches_the_full_grid_fixed_point():
     assert ft.status is FTStatus.CONVERGED
     # the change is not the error: a contraction of ~0.95 per sweep leaves ~20 x tol, so 1e-7 is generous
     assert np.max(np.abs(ft.value.to_full() - ref.values)) <= 1e-7 * np.max(np.abs(ref.values))
+    # at full rank every sweep's train is its operator's image at every node, the held-out ones included
+    assert max(h.holdout_residual for h in ft.history) <= 1e-9
+
+
+def test_holdout_sees_the_rank_cap_and_does_not_change_the_solve():
+    problem = LQPlusDecay()
+    base = dict(r_max=2, search=EXACT_SEARCH, policy_sweeps=2)
+    on = solve_ft(problem, _grids(7), max_iterations=8, settings=FTSettings(**base, holdout=64))
+    off = solve_ft(problem, _grids(7), max_iterations=8, settings=FTSettings(**base, holdout=0))
+    assert all(np.array_equal(x, y) for x, y in zip(on.value.cores, off.value.cores, strict=True))
+    assert all(np.isnan(h.holdout_residual) for h in off.history)
+    # the quadratic form in (x1, x2) has rank 3 across x1 | (x2, x3): a rank-2 train cannot be T v everywhere;
+    # the holdout residual (the misfit at 64 random nodes) must show it
+    last = on.history[-1]
+    assert 1e-4 < last.holdout_residual < 1.0
 
 
 def test_history_records_residuals_ranks_and_evaluations():

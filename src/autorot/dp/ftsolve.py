@@ -81,6 +81,12 @@ class FTSettings:
         by the many sweeps of a DP (measured: a 4 % relative change per sweep that stays at 4 %); the update
         shrinks as the iteration converges and with it the error the cross adds. The rounding is deterministic
         and quasi-optimal.
+    holdout : int
+        Random grid nodes (seeded, fixed for the solve, with a policy cache of their own so that they do not
+        change the solve) at which every sweep also applies its operator and compares the new train with it:
+        :attr:`FTIteration.holdout_residual`. The change between sweeps (``rel_residual``) compares two trains
+        and cannot see what the cross never sampled; this can (benchmarks/ft_fixed_point.py measured 9.9 %
+        at random nodes for a solve whose last change was 1.8 %). 0 switches it off.
     """
 
     r_max: int = 15
@@ -93,6 +99,7 @@ class FTSettings:
     scheme: SemiLagrangian | None = None
     transform: ValueTransform = field(default_factory=ValueTransform)
     incremental: bool = False
+    holdout: int = 512
 
     def __post_init__(self) -> None:
         if not (isinstance(self.r_max, int) and self.r_max >= 1):
@@ -101,6 +108,8 @@ class FTSettings:
             raise ValueError(f"cross_tol = {self.cross_tol}: must be in (0, 1)")
         if not (isinstance(self.cross_sweeps, int) and self.cross_sweeps >= 1):
             raise ValueError(f"cross_sweeps = {self.cross_sweeps}: must be an integer >= 1")
+        if not (isinstance(self.holdout, int) and self.holdout >= 0):
+            raise ValueError(f"holdout = {self.holdout}: must be an integer >= 0")
         if not (isinstance(self.policy_sweeps, int) and self.policy_sweeps >= 0):
             raise ValueError(f"policy_sweeps = {self.policy_sweeps}: must be an integer >= 0")
         if not isinstance(self.transform, ValueTransform):
@@ -124,6 +133,9 @@ class FTIteration:
     bellman_nodes: int  # of which with a control search (the Bellman operator proper)
     drift_evaluations: int  # (node, control) model right-hand sides spent
     wall_time_s: float
+    # relative RMS misfit ||V_k+1 - T V_k|| / ||T V_k|| of the stored function at FTSettings.holdout random nodes
+    # the cross did not choose (NaN when off, and in files written before it existed); not counted above
+    holdout_residual: float = float("nan")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -240,6 +252,26 @@ def _policy_box(problem, grid, values, settings, cache, counters) -> Callable[[I
     return fn
 
 
+class _Holdout:
+    """The sweep's operator at fixed random nodes (own policy cache and counters) against the new train."""
+
+    def __init__(self, problem: ControlProblem, grid: Grid, settings: FTSettings, n_controls: int | None) -> None:
+        self.problem, self.grid, self.settings = problem, grid, settings
+        rng = np.random.default_rng([settings.seed, 0x401D])
+        n = min(settings.holdout, grid.size)
+        self.nodes = np.stack([rng.integers(0, s, size=n) for s in grid.shape], axis=1).astype(np.int64)
+        self.cache = PolicyCache(grid, n_controls) if n_controls is not None else None  # as the solve's
+
+    def misfit(self, kind: str, current: TransformedValue, new: FunctionTrain) -> float:
+        if len(self.nodes) == 0:
+            return float("nan")
+        box = _policy_box if kind == "policy" else _bellman_box
+        raw = box(self.problem, self.grid, current, self.settings, self.cache, _Counters())(self.nodes)
+        target = self.settings.transform.forward(raw)
+        den = float(np.linalg.norm(target))
+        return float(np.linalg.norm(new.evaluate_indices(self.nodes) - target)) / den if den > 0 else float("nan")
+
+
 def _initial_value(problem: ControlProblem, grid: Grid, settings: FTSettings) -> CrossResult:
     fwd = settings.transform.forward
     return cross(lambda idx: fwd(np.asarray(problem.initial_value(grid.points(idx)), dtype=float)), grid,
@@ -291,6 +323,7 @@ def solve_ft(
     history: list[FTIteration] = []
     status = FTStatus.MAX_ITERATIONS
     policy_left = 0
+    holdout = _Holdout(problem, grid, settings, m if cache is not None else None)
     try:
         for k in range(max_iterations):
             t0 = time.perf_counter()
@@ -307,14 +340,15 @@ def solve_ft(
             res = cross(box, grid, r_max=settings.r_max, tol=settings.cross_tol, max_sweeps=settings.cross_sweeps,
                         start=pivots, rng=settings.seed + k)  # fmt: skip
             new = (v + res.train).round(settings.cross_tol, settings.r_max) if settings.incremental else res.train
+            misfit = holdout.misfit(kind, current, new)
             rms = 1.0 / np.sqrt(float(grid.size))
             norm = new.norm() * rms
             diff = (new - v).norm() * rms
             rec = FTIteration(iteration=first_iteration + k, level=level, kind=kind, abs_residual=diff,
                               rel_residual=diff / norm if norm > 0 else float("inf"), value_norm=norm,
                               ranks=new.ranks, node_evaluations=counters.nodes, bellman_nodes=counters.bellman_nodes,
-                              drift_evaluations=counters.drifts,
-                              wall_time_s=time.perf_counter() - t0)  # fmt: skip
+                              drift_evaluations=counters.drifts, wall_time_s=time.perf_counter() - t0,
+                              holdout_residual=misfit)  # fmt: skip
             history.append(rec)
             v, pivots = new, res.pivots
             if callback is not None:
