@@ -1,9 +1,15 @@
 """FT-DP solve of the autorotation problem: convergence, wall time, peak memory, node evaluations per second.
 
-Default: the paper's setting, N = 20 -> 40, r_max = 15, modified policy iteration, to a relative change <= 1e-5
-or 100 iterations per level. Smaller runs for exploration, e.g.:
+The method ``autorot solve`` ships (:class:`autorot.io.SolveSpec`: semi-Lagrangian scheme, log transform,
+incremental cross, heights clustered towards the ground, modified policy iteration) with the paper's levels and
+rank by default, N = 20 -> 40, r_max = 15, to a relative change <= 1e-5 or 100 iterations per level. Smaller
+runs for exploration, e.g.:
 
-    python benchmarks/solve.py --levels 12 --max-rank 10 --iterations 30 [--method value_iteration]
+    python benchmarks/solve.py --levels 12,20 --max-rank 10 --iterations 40 [--method value_iteration]
+
+Besides the change between sweeps it reports each sweep's holdout residual (the new train against the sweep's
+operator at 512 fixed random nodes, ``FTIteration.holdout_residual``): the change alone can look converged
+while the train is a fixed point only at the cross's pivots.
 
 Prints one line per iteration (stderr) and a summary table; writes benchmarks/results/solve.json and, with
 --plot, the paper's Fig. 3 (value norm and relative change against iteration).
@@ -24,8 +30,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from autorot.dp import Problem  # noqa: E402
-from autorot.dp.ftsolve import FTSettings, solve_multilevel  # noqa: E402
-from autorot.io import problem_grid  # noqa: E402
+from autorot.dp.ftsolve import solve_multilevel  # noqa: E402
+from autorot.io import SolveSpec, problem_grid, write_text_atomic  # noqa: E402
 
 
 def main() -> None:
@@ -36,26 +42,32 @@ def main() -> None:
     ap.add_argument("--method", default="policy_iteration", choices=["policy_iteration", "value_iteration"])
     ap.add_argument("--tol", type=float, default=1e-5)
     ap.add_argument("--plot", help="write the Fig. 3 convergence plot here")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "solve.json"))
+    ap.add_argument("--value-out", help="also save the final function train (stored transform) here")
     args = ap.parse_args()
     levels = [int(n) for n in args.levels.split(",")]
+    spec = SolveSpec(levels=tuple(levels), r_max=args.max_rank, method=args.method, tol=args.tol,
+                     iterations_per_level=args.iterations)  # fmt: skip
     problem = Problem()
-    grids = [problem_grid(problem, n) for n in levels]
+    grids = [problem_grid(problem, n, spec.z_power) for n in levels]
 
     def report(rec, value) -> None:
         sys.stderr.write(f"{rec.iteration:4d} N={levels[rec.level]} {rec.kind:7s} rel {rec.rel_residual:.3e} "
-                         f"norm {rec.value_norm:.4g} max rank {max(rec.ranks)} nodes {rec.node_evaluations} "
-                         f"{rec.wall_time_s:.1f} s\n")  # fmt: skip
+                         f"holdout {rec.holdout_residual:.3e} norm {rec.value_norm:.4g} max rank {max(rec.ranks)} "
+                         f"nodes {rec.node_evaluations} {rec.wall_time_s:.1f} s\n")  # fmt: skip
 
     t0 = time.perf_counter()
     res = solve_multilevel(problem, grids, method=args.method, tol=args.tol, iterations_per_level=args.iterations,
-                           settings=FTSettings(r_max=args.max_rank), callback=report)  # fmt: skip
+                           settings=spec.settings(), callback=report)  # fmt: skip
     wall = time.perf_counter() - t0
     peak_gb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
     h = res.history
     nodes = sum(x.node_evaluations for x in h)
     summary = {
         "levels": levels, "max_rank": args.max_rank, "method": args.method, "status": res.status.name.lower(),
-        "iterations": len(h), "final_rel_change": h[-1].rel_residual, "best_rel_change": min(x.rel_residual for x in h),
+        "spec": asdict(spec), "iterations": len(h), "final_rel_change": h[-1].rel_residual,
+        "best_rel_change": min(x.rel_residual for x in h), "final_holdout_residual": h[-1].holdout_residual,
+        "best_holdout_residual": min(x.holdout_residual for x in h),
         "wall_time_s": wall, "peak_memory_gb": peak_gb, "node_evaluations": nodes,
         "node_evaluations_per_s": nodes / wall, "drift_evaluations": sum(x.drift_evaluations for x in h),
         "storage_bytes": res.value.nbytes, "history": [asdict(x) for x in h],
@@ -63,9 +75,9 @@ def main() -> None:
     for k, v in summary.items():
         if k != "history":
             print(f"{k:26s} {v}")
-    out = Path(__file__).parent / "results" / "solve.json"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(summary, indent=1) + "\n")
+    write_text_atomic(args.out, json.dumps(summary, indent=1) + "\n")
+    if args.value_out:
+        res.value.save(args.value_out)
     if args.plot:
         from autorot.plotting import plot_convergence
 
