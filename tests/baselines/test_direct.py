@@ -320,6 +320,7 @@ def test_sqpmethod_runs_quietly(capfd):
         ({"final_time_range": (5.0, 2.0)}, r"^final_time_range\[1\] \(s\) = 2\.0: must be in \(5, 1000\]$"),
         ({"max_guesses": 0}, r"^max_guesses = 0: must be in \[1, 5\]$"),
         ({"control_rate_limit": "fast"}, r"^control_rate_limit \(rad/s\) = 'fast': expected a real number$"),
+        ({"blade_loading_max": 0.0}, r"^blade_loading_max \(C_T/sigma\) = 0\.0: must be in \(0, 1\]$"),
     ],
 )
 def test_options_validation_is_one_line(kwargs, message):
@@ -365,3 +366,19 @@ def test_failed_guesses_are_retried_and_counted():
     assert r.guesses_needed == 2 and r.iterations <= 6
     assert "warm-start" in r.status.message and "max_iterations" in r.status.message
     assert r.to_dict()["status"] == "not_converged"
+
+
+def _blade_loading(traj, problem: Problem) -> np.ndarray:
+    """C_T / sigma of the numpy model at the trajectory's interval starts (their held controls)."""
+    v = problem.model.vehicle
+    tau = inflow_solution(traj.x[:-1], traj.u, problem.model)[..., 0]
+    return 2.0 * tau * np.abs(tau) / (traj.x[:-1, State.OMEGA] * v.rotor_radius) ** 2 / v.solidity
+
+
+def test_blade_loading_limit_holds_and_still_lands(case1):
+    # without the limit the optimum of case 1 ends at full collective beyond the 6-DOF rotor's stall (~0.13)
+    assert np.max(_blade_loading(case1.trajectory, PROBLEM)) > 0.13
+    limited = DirectSolver(PROBLEM, DirectOptions(blade_loading_max=0.12)).solve(CASE_1)
+    assert limited.landed_safely, limited.status.message
+    # imposed at the RK4 stages, checked here at the interval starts on the numpy model's own inflow
+    assert np.max(_blade_loading(limited.trajectory, PROBLEM)) <= 0.12 * (1.0 + 1e-5)

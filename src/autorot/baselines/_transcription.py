@@ -56,6 +56,7 @@ class TranscriptionLimits:
     corridor_rate: float  # m/s: height >= corridor_rate * (time remaining) at X_1..X_{N-1}
     tau_range: tuple[float, float]  # m/s, signed nu_h
     f_mom_range: tuple[float, float]
+    tau_per_omega_max: float | None = None  # m/s per rad/s: tau <= this x Omega (a blade-loading limit), or None
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,9 @@ def build_nlp(problem: Problem, limits: TranscriptionLimits) -> tuple[dict, dict
     Constraint blocks, in order: RK4 stage and shooting defects (24N, = 0); inflow residuals (8N, = 0);
     control rate limits ``|U_{k+1} - U_k| <= r h`` as two linear rows each (4(N-1), <= 0); the descent
     corridor ``-z_k - c (T - t_k) >= 0`` for k = 1..N-1 (planner.md §8 pitfall 1: the first ground contact is
-    the touchdown at X_N; with only "height >= 0" the optimiser skims the ground for seconds).
+    the touchdown at X_N; with only "height >= 0" the optimiser skims the ground for seconds); with
+    ``limits.tau_per_omega_max``, the blade-loading limit ``tau_{k,s} <= c Omega_{k,s}`` at every RK4 stage (4N,
+    <= 0; C_T = 2 tau^2 / (Omega R)^2, so C_T / sigma <= L is tau <= Omega R sqrt(sigma L / 2), linear).
     """
     n = limits.intervals
     lay = Layout(n)
@@ -208,7 +211,15 @@ def build_nlp(problem: Problem, limits: TranscriptionLimits) -> tuple[dict, dict
     rate_lo = ca.reshape(-du - ca.repmat(rate, 1, n - 1), 2 * (n - 1), 1)
     remaining = t_final * (1.0 - ca.DM(np.arange(1, n)).T / n)  # (1, n - 1), s
     corridor = (-x_free[State.Z, : n - 1] / float(sx[State.Z]) - limits.corridor_rate * remaining).T
-    g = ca.vertcat(ca.vec(defect), ca.vec(residual), rate_hi, rate_lo, corridor)
+    blocks = [ca.vec(defect), ca.vec(residual), rate_hi, rate_lo, corridor]
+    n_loading = 0
+    if limits.tau_per_omega_max is not None:
+        omega_n = [x_start[State.OMEGA, :]] + [s_all[6 * j + State.OMEGA, :] for j in range(N_STAGES - 1)]
+        c = limits.tau_per_omega_max / (TAU_SCALE * float(sx[State.OMEGA]))  # tau/10 per normalised Omega
+        loading = [z_all[2 * j, :] - c * omega_n[j] for j in range(N_STAGES)]
+        blocks.append(ca.vec(ca.vertcat(*loading)))
+        n_loading = N_STAGES * n
+    g = ca.vertcat(*blocks)
     nlp = {"x": w, "p": p, "f": COST_SCALE * ca.sum2(cost), "g": g}
 
     # bounds (normalised); X_N is the touchdown; the stage states get the path box widened by a quarter of
@@ -230,7 +241,9 @@ def build_nlp(problem: Problem, limits: TranscriptionLimits) -> tuple[dict, dict
     bounds = {
         "lbx": lay.join(t_lo, x_lo, u_lo, s_lo, z_lo),
         "ubx": lay.join(t_hi, x_hi, u_hi, s_hi, z_hi),
-        "lbg": np.concatenate([np.zeros(n_eq), np.full(n_ineq, -math.inf), np.zeros(n - 1)]),
-        "ubg": np.concatenate([np.zeros(n_eq), np.zeros(n_ineq), np.full(n - 1, math.inf)]),
+        "lbg": np.concatenate(
+            [np.zeros(n_eq), np.full(n_ineq, -math.inf), np.zeros(n - 1), np.full(n_loading, -math.inf)]
+        ),
+        "ubg": np.concatenate([np.zeros(n_eq), np.zeros(n_ineq), np.full(n - 1, math.inf), np.zeros(n_loading)]),
     }
     return nlp, bounds, lay

@@ -173,6 +173,14 @@ class DirectOptions:
         (0.5 m/s is 0.3 % of hover thrust; the solutions touch it only at t = 0, if at all).
     certificate_step : float
         Largest RK4 step of the re-simulation, s (an integer number of steps per interval).
+    blade_loading_max : float or None
+        Upper limit on the blade loading C_T / sigma at every RK4 stage, or None (default: the 3-DOF model as
+        specified, which has no blade stall and makes 3.5 g at full collective). A rotor that stalls cannot
+        follow a plan that ends at full collective: the 6-DOF model's blade-element rotor peaks at 2.28 g
+        (C_T / sigma = 0.131) at 100 % rotor speed, 14-16 deg collective, and at C_T / sigma 0.124-0.129 at
+        70-90 % (held at v_x 4.5, v_z 6.7 m/s), the classic blade-stall boundary (McHugh's ~0.12-0.14 at low
+        advance ratio). Measured on ``autorot track``'s 6dof case with 0.12: the 6-DOF touchdown v_z fell from
+        5.85 to 4.45 m/s, v_x rose from 4.0 to 7.0 m/s; the default stays None (the problem as specified).
     """
 
     intervals: int = 40
@@ -195,6 +203,7 @@ class DirectOptions:
     final_time_range: tuple[float, float] = (2.0, 60.0)
     min_thrust_induced_velocity: float = 0.5
     certificate_step: float = 0.01
+    blade_loading_max: float | None = None
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -234,6 +243,9 @@ class DirectOptions:
             _real("min_thrust_induced_velocity (m/s)", self.min_thrust_induced_velocity, 0.0, 20.0, open_lo=True),
         )
         put(self, "certificate_step", _real("certificate_step (s)", self.certificate_step, 0.0, 0.1, open_lo=True))
+        if self.blade_loading_max is not None:
+            put(self, "blade_loading_max", _real("blade_loading_max (C_T/sigma)", self.blade_loading_max, 0.0, 1.0,
+                                                 open_lo=True))  # fmt: skip
 
     def limits(self, problem: Problem) -> TranscriptionLimits:
         """The transcription's bounds: the problem's boxes intersected with the path and touchdown constraints.
@@ -281,7 +293,15 @@ class DirectOptions:
             control_upper=np.array([problem.collective_range[1], problem.cyclic_range[1]]),
             control_rate=self.control_rate_limit, corridor_rate=self.corridor_rate,
             tau_range=(self.min_thrust_induced_velocity, 60.0), f_mom_range=(1e-3, 10.0),
+            tau_per_omega_max=self._tau_per_omega(problem),
         )  # fmt: skip
+
+    def _tau_per_omega(self, problem: Problem) -> float | None:
+        """c of tau <= c Omega, m/s per rad/s: C_T/sigma <= L, C_T = 2 tau^2/(Omega R)^2, so c = R sqrt(sigma L/2)."""
+        if self.blade_loading_max is None:
+            return None
+        v = problem.model.vehicle
+        return v.rotor_radius * math.sqrt(v.solidity * self.blade_loading_max / 2.0)
 
 
 # ------------------------------------------------------------------------------------------------------------

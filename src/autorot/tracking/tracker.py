@@ -47,6 +47,28 @@ Choices against the printed paper (documented where they are made; the gain file
 * the paper's NLSEF gains (Table 3) do not stabilise a triple integrator (see :func:`.adrc.paper_adrc_channel`);
   the channels use the bandwidth-parameterised linear ADRC, tuned in ``gains.toml``.
 
+Known limit: the direct-method references
+-----------------------------------------
+The direct method's references (``--reference direct``) end on the bounds of the 3-DOF model: touchdown at
+v_z 1.5 m/s, v_x 2.5 m/s, θ 10° and the rotor at 70 % (the floor), after a last ~1 s at full collective (16°)
+with 2.0–2.6 g of thrust. The 6-DOF rotor cannot produce that: body fixed at v_x 4.5, v_z 6.7 m/s its
+steady thrust peaks (blade stall) at 14-16° collective: 2.28 g at 100 % rotor speed, 1.82 g at 90 %, 1.38 g
+at 80 % and 1.10 g at 70 %, where the 3-DOF model (no stall, ground effect) gives 3.09, 2.53, 2.03 and 1.59 g
+at 16°. With the packaged gains the 6dof case lands at v_z 5.9 m/s (cases 1-4: 5.4, 6.4, 4.8, 8.8 m/s).
+Gain changes (v_zb bandwidths 2/6 → 3.2/9.6 rad/s, its reference TD 20 → 80 m/s³, envelope 5.5 → 6 m/s²,
+v_td 1.0 → 1.3 m/s, collective limit 14.5°, v_xb bandwidth 0.8 → 0.65 rad/s) bring it to 3.2 m/s (cases 1-4:
+2.8, 4.1, 3.5, 3.5 m/s), but such runs end with the rotor at the 70 % floor: the aircraft reaches 1.5 m in
+about the plan's state (v_z 4.2 against 4.6 m/s, rotor 80 against 82 %) and then makes 1.3–1.4 g where the
+plan makes 1.5–2.0 g. The touchdown is also a knife edge in the gains, and the packaged set is tuned to the
+s0 landing of the scheduled reference (tests/tracking/test_tracker_landing.py): 39 of 40 random sets near the
+improved one broke it (v_z > 2 m/s or rotor < 70 %). A feedforward of the plan's collective, a reaction-time
+term in the descent-rate envelope, a wall-clock or faster reference clock and a forward-speed envelope were
+tried and measured no better. The fix is in the plan (a stall-limited thrust and margin on the terminal rotor
+speed in the planning model), not in this tracker. A first step, measured: with the direct method's blade-loading
+limit (``DirectOptions(blade_loading_max=0.12)``, C_T/σ at every RK4 stage) the 6dof case touches down at
+v_z 4.45 m/s (from 5.85) but v_xb 7.0 m/s (from 4.0) with the rotor still at 92 %, case 1 at v_z 4.3, v_xb 6.8 m/s:
+the limited plan is no longer beyond the rotor, and the remaining gap is the tracker's final second.
+
 Examples
 --------
 The body-velocity reference rotation is orthonormal and equals the printed matrix at φ = ψ = 0:
