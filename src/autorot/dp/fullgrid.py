@@ -17,6 +17,15 @@ not the error: the chain of this problem runs for hundreds of steps of ~0.05 s b
 contracts the error only by rho ~ 0.9-0.99 and the distance to the fixed point is ~ change * rho / (1 - rho)
 (:attr:`Result.error_estimate` estimates it from the last two Bellman sweeps).
 
+The semi-Lagrangian scheme (:mod:`autorot.dp.semilag`, FT-DP's default) is solved on the full grid by
+:func:`solve_sl_policy_iteration`: the same operators FT-DP applies at the nodes
+(:func:`~autorot.dp.semilag.sl_bellman`, :func:`~autorot.dp.semilag.sl_fixed_policy`), with the value at the
+off-grid end of each step read by :func:`interpolate`, the multilinear interpolation of the nodal array, which
+is the function :meth:`autorot.ft.FunctionTrain.evaluate` represents for the same nodal values. So FT-DP value
+iteration at full rank *is* this iteration (up to round-off and the cross's tolerance), and FT-DP at a capped
+rank differs from this solve only by the tensor-train approximation (and, in policy iteration, by when its
+controls are frozen).
+
 Examples
 --------
 >>> from autorot.dp.toys import MinimumTime1D
@@ -41,11 +50,22 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .bellman import DEFAULT_CHUNK, ControlSearch, policy_arrays, search_controls, slot_values
-from .grid import GridLike
+from .grid import GridLike, TensorGrid
 from .mca import DEFAULT_MAX_DT, NodeGeometry, node_geometry
 from .problem import ControlProblem
+from .semilag import SemiLagrangian, sl_bellman, sl_fixed_policy
+from .transform import ValueTransform
 
-__all__ = ["IterationRecord", "MemoryUse", "Result", "Status", "solve_policy_iteration", "solve_value_iteration"]
+__all__ = [
+    "IterationRecord",
+    "MemoryUse",
+    "Result",
+    "Status",
+    "interpolate",
+    "solve_policy_iteration",
+    "solve_sl_policy_iteration",
+    "solve_value_iteration",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -152,6 +172,12 @@ class Result:
     memory : MemoryUse
     problem_digest : str or None
         ``problem.digest`` when the problem has one.
+    scheme : SemiLagrangian or None
+        None: the Markov chain approximation; else the semi-Lagrangian scheme solved
+        (:func:`solve_sl_policy_iteration`).
+    transform : ValueTransform or None
+        The transform the semi-Lagrangian iteration interpolated (None: v itself); :attr:`stored` is that
+        function at the nodes, what the history's residuals measure.
     """
 
     status: Status
@@ -164,10 +190,17 @@ class Result:
     wall_time_s: float
     memory: MemoryUse
     problem_digest: str | None = field(default=None)
+    scheme: SemiLagrangian | None = field(default=None)
+    transform: ValueTransform | None = field(default=None)
 
     @property
     def message(self) -> str:
         return self.status.message
+
+    @property
+    def stored(self) -> FloatArray:
+        """The function the iteration worked on at the nodes: ``transform.forward(values)`` (v without one)."""
+        return self.values if self.transform is None else self.transform.forward(self.values)
 
     @property
     def converged(self) -> bool:
@@ -560,3 +593,240 @@ def solve_policy_iteration(
     return _solve("policy_iteration", problem, grid, tol=tol, max_iterations=max_iterations,
                   policy_sweeps=policy_sweeps, search=search, max_dt=max_dt, initial=initial, chunk=chunk,
                   cache_bytes=cache_bytes, incumbent=incumbent, callback=callback, progress=progress)  # fmt: skip
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the semi-Lagrangian scheme on the full grid
+# ----------------------------------------------------------------------------------------------------------
+INTERP_CHUNK = 32768  # points per gather block of interpolate: 2**d corner values each (16 MB in 6-D)
+
+
+def _tensor_grid(grid: GridLike) -> TensorGrid:
+    return grid if isinstance(grid, TensorGrid) else TensorGrid(nodes=grid.nodes)
+
+
+def interpolate(grid: GridLike, table: ArrayLike, points: ArrayLike) -> FloatArray:
+    """Multilinear interpolation of nodal values ``table`` (``grid.shape``) at ``points`` (K, d), clamped to the box.
+
+    The hat-basis function of :meth:`autorot.ft.FunctionTrain.evaluate` for a train with these nodal values:
+    the same cells and local coordinates (:meth:`autorot.ft.Grid.locate`, each coordinate clipped to the box),
+    the 2**d corner values blended one dimension at a time.
+
+    Examples
+    --------
+    >>> g = TensorGrid(nodes=([0.0, 1.0, 3.0], [0.0, 1.0]))
+    >>> table = np.array([[0.0, 1.0], [2.0, 3.0], [6.0, 7.0]])  # 2 x + y
+    >>> interpolate(g, table, np.array([[2.0, 0.5], [9.0, -1.0]])).tolist()
+    [4.5, 6.0]
+    """
+    g = _tensor_grid(grid)
+    flat = np.ascontiguousarray(table, dtype=float).reshape(-1)
+    if flat.size != g.size:
+        raise ValueError(f"table has {flat.size} values, the grid {g.size} nodes")
+    cell, t = g.locate(points)
+    d = g.ndim
+    strides = np.array([math.prod(g.shape[i + 1 :]) for i in range(d)], dtype=np.int64)
+    bits = (np.arange(2**d)[:, None] >> np.arange(d - 1, -1, -1)[None, :]) & 1  # corner c: dimension 0 slowest
+    offsets = bits @ strides
+    out = np.empty(cell.shape[0])
+    for s in range(0, cell.shape[0], INTERP_CHUNK):
+        tb = t[s : s + INTERP_CHUNK]
+        vals = flat[(cell[s : s + INTERP_CHUNK] @ strides)[:, None] + offsets[None, :]]
+        vals = vals.reshape((tb.shape[0],) + (2,) * d)
+        for i in range(d):  # blend dimension i (now the leading corner axis)
+            ti = tb[:, i].reshape((-1,) + (1,) * (d - 1 - i))
+            vals = (1.0 - ti) * vals[:, 0] + ti * vals[:, 1]
+        out[s : s + INTERP_CHUNK] = vals
+    return out
+
+
+@dataclass(eq=False)
+class _SLGrid:
+    """The nodes of a full-grid semi-Lagrangian solve and the reading of the value between them."""
+
+    problem: ControlProblem
+    grid: TensorGrid
+    scheme: SemiLagrangian
+    search: ControlSearch
+    transform: ValueTransform | None
+    points: FloatArray  # (nodes, d), C order
+    chunk: int
+
+    def reader(self, stored: FloatArray) -> Callable[[FloatArray], FloatArray]:
+        """``v`` at points: the stored function interpolated, then read through the transform (as FT-DP does)."""
+        table = stored.reshape(self.grid.shape)
+        if self.transform is None:
+            return lambda x: interpolate(self.grid, table, x)
+        inverse = self.transform.inverse
+        return lambda x: inverse(interpolate(self.grid, table, x))
+
+    def store(self, v: FloatArray) -> FloatArray:
+        return v if self.transform is None else self.transform.forward(v)
+
+
+def _sl_grid(problem: ControlProblem, grid: GridLike, scheme: SemiLagrangian, search: ControlSearch,
+             transform: ValueTransform | None, chunk: int) -> _SLGrid:  # fmt: skip
+    if chunk < 1:
+        raise ValueError(f"chunk = {chunk}: must be >= 1")
+    g = _tensor_grid(grid)
+    d = np.asarray(problem.lower).size
+    if g.ndim != d:
+        raise ValueError(f"the grid has {g.ndim} dimensions, the problem {d}")
+    idx = np.stack(np.unravel_index(np.arange(g.size), g.shape), axis=1).astype(np.int64)
+    return _SLGrid(problem=problem, grid=g, scheme=scheme, search=search, transform=transform,
+                   points=g.points(idx), chunk=chunk)  # fmt: skip
+
+
+def _sl_bellman_sweep(sg: _SLGrid, stored: FloatArray, controls: FloatArray, incumbent: bool,
+                      progress: Callable[[int, int], None] | None) -> tuple[FloatArray, int]:  # fmt: skip
+    """The stored function of ``T v`` at every node; ``controls`` (with ``incumbent`` offered to the search as
+    the incumbents, NaN: none) become the greedy controls of this sweep (NaN on the ground). Returns the new
+    stored values and the drift evaluations."""
+    read = sg.reader(stored)
+    new = np.empty_like(stored)
+    drifts = 0
+    n = stored.size
+    for s in range(0, n, sg.chunk):
+        rows = slice(s, min(s + sg.chunk, n))
+        v, u, dr = sl_bellman(sg.problem, sg.points[rows], read, scheme=sg.scheme, search=sg.search,
+                              incumbent=controls[rows] if incumbent else None)  # fmt: skip
+        new[rows] = sg.store(v)
+        controls[rows] = u
+        drifts += dr
+        if progress is not None:
+            progress(rows.stop, n)
+    return new, drifts
+
+
+def _sl_policy_sweep(sg: _SLGrid, stored: FloatArray, controls: FloatArray) -> tuple[FloatArray, int]:
+    """The stored function of ``T_pi v`` at every node for the frozen ``controls``, and the drift evaluations."""
+    read = sg.reader(stored)
+    new = np.empty_like(stored)
+    n = stored.size
+    for s in range(0, n, sg.chunk):
+        rows = slice(s, min(s + sg.chunk, n))
+        new[rows] = sg.store(sl_fixed_policy(sg.problem, sg.points[rows], controls[rows], read, scheme=sg.scheme))
+    active = int(np.count_nonzero(np.all(np.isfinite(controls), axis=1)))
+    return new, active * sg.scheme.drift_evaluations()
+
+
+def solve_sl_policy_iteration(
+    problem: ControlProblem,
+    grid: GridLike,
+    scheme: SemiLagrangian = SemiLagrangian(),  # noqa: B008 (frozen)
+    *,
+    search: ControlSearch = ControlSearch(),  # noqa: B008 (frozen)
+    transform: ValueTransform | None = None,
+    tol: float = 1e-5,
+    max_iterations: int = 200,
+    policy_sweeps: int = 10,
+    initial: ArrayLike | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    incumbent: bool = True,
+    callback: Callable[[IterationRecord], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Result:
+    """Modified policy iteration of the semi-Lagrangian scheme on every node of the grid (FT-DP's operators).
+
+    Each outer iteration is a Bellman sweep, :func:`~autorot.dp.semilag.sl_bellman` at all nodes with each
+    node's previous greedy control as the incumbent (as FT-DP's policy iteration offers its cached control;
+    FT-DP's value iteration offers none: ``incumbent=False``), which freezes the greedy controls, then up to
+    ``policy_sweeps`` sweeps of :func:`~autorot.dp.semilag.sl_fixed_policy` (0: value iteration; they stop
+    early below ``tol / 100`` as in :func:`solve_policy_iteration`). The value off the grid is
+    :func:`interpolate` of the current nodal array. FT-DP's policy iteration freezes a node's control when its
+    cross first touches the node, so its iterates are not these; its fixed point is (tests/dp/test_fullgrid.py).
+
+    With a ``transform`` the iteration works, like FT-DP with that transform, on the stored function
+    ``w = transform.forward(v)``: the value at a point is ``inverse(interpolate(w))`` (interpolating w is not
+    interpolating v, so this is the scheme FT-DP with the transform discretises) and the residuals of the history
+    (and ``tol``) are of w; :attr:`Result.values` is v at the nodes, :attr:`Result.stored` is w.
+
+    Parameters
+    ----------
+    problem : ControlProblem
+    grid : GridLike
+        Tensor grid in the problem's DP coordinates covering its box.
+    scheme : SemiLagrangian
+    search : ControlSearch
+    transform : ValueTransform, optional
+    tol : float
+        Stop when the relative change of a Bellman sweep (of the stored function) is <= tol.
+    max_iterations : int
+        Maximum number of Bellman sweeps.
+    policy_sweeps : int
+        Fixed-policy sweeps after each Bellman sweep.
+    initial : array_like, optional
+        Starting values of v (grid shape or flat); default ``problem.initial_value`` at every node, as FT-DP
+        (the ground nodes get their terminal cost in the first sweep).
+    chunk : int
+        Nodes per call of the operators.
+    incumbent : bool
+        Offer each node's last greedy control to the search (it wins ties).
+    callback, progress
+        As in :func:`solve_value_iteration`.
+
+    Returns
+    -------
+    Result
+        ``controls`` are the greedy controls of the last Bellman sweep; ``memory.drift_cache_bytes`` is 0 (the
+        scheme's drifts are not cached).
+    """
+    _check_common(tol, max_iterations, scheme.dt)
+    if policy_sweeps < 0:
+        raise ValueError(f"policy_sweeps = {policy_sweeps}: must be >= 0")
+    t_start = time.perf_counter()
+    sg = _sl_grid(problem, grid, scheme, search, transform, chunk)
+    n, m = sg.points.shape[0], np.asarray(problem.control_lower).size
+    v0 = problem.initial_value(sg.points) if initial is None else np.array(initial, dtype=float).reshape(-1)
+    if np.size(v0) != n:
+        raise ValueError(f"initial has {np.size(v0)} values, the grid {n} nodes")
+    w = sg.store(np.asarray(v0, dtype=float))
+    controls = np.full((n, m), np.nan)
+    n_act = int(np.count_nonzero(~np.asarray(problem.absorbing(sg.points), dtype=bool)))
+    history: list[IterationRecord] = []
+    status = Status.MAX_ITERATIONS
+
+    def record(kind: Literal["bellman", "policy"], new: FloatArray, old: FloatArray, t0: float,
+               evaluations: int) -> IterationRecord:  # fmt: skip
+        a, r = _residual(new, old)
+        rec = IterationRecord(iteration=len(history) + 1, kind=kind, abs_residual=a, rel_residual=r,
+                              wall_time_s=time.perf_counter() - t0, node_evaluations=n_act,
+                              drift_evaluations=evaluations)  # fmt: skip
+        history.append(rec)
+        if callback is not None:
+            callback(rec)
+        return rec
+
+    try:
+        for _ in range(max_iterations):
+            t0 = time.perf_counter()
+            new, ev = _sl_bellman_sweep(sg, w, controls, incumbent, progress)
+            rec = record("bellman", new, w, t0, ev)
+            w = new
+            if not np.all(np.isfinite(w)):
+                status = Status.NOT_FINITE
+                break
+            if rec.rel_residual <= tol:
+                status = Status.CONVERGED
+                break
+            for _ in range(policy_sweeps):
+                t0 = time.perf_counter()
+                new, ev = _sl_policy_sweep(sg, w, controls)
+                rec = record("policy", new, w, t0, ev)
+                w = new
+                if rec.rel_residual <= POLICY_EARLY_STOP * tol or not np.isfinite(rec.rel_residual):
+                    break
+            if not np.all(np.isfinite(w)):
+                status = Status.NOT_FINITE
+                break
+    except KeyboardInterrupt:
+        status = Status.INTERRUPTED
+    values = w if transform is None else transform.inverse(w)
+    memory = MemoryUse(values_bytes=w.nbytes + controls.nbytes + (0 if transform is None else values.nbytes),
+                       geometry_bytes=sg.points.nbytes, drift_cache_bytes=0, policy_bytes=0,
+                       cached_levels=())  # fmt: skip
+    method: Literal["value_iteration", "policy_iteration"] = "policy_iteration" if policy_sweeps else "value_iteration"
+    return Result(status=status, method=method, values=values.reshape(sg.grid.shape),
+                  controls=controls.reshape(*sg.grid.shape, m), history=tuple(history), grid=grid, tol=tol,
+                  wall_time_s=time.perf_counter() - t_start, memory=memory,
+                  problem_digest=getattr(problem, "digest", None), scheme=scheme, transform=transform)  # fmt: skip
