@@ -87,6 +87,10 @@ class FTSettings:
         :attr:`FTIteration.holdout_residual`. The change between sweeps (``rel_residual``) compares two trains
         and cannot see what the cross never sampled; this can (benchmarks/ft_fixed_point.py measured 9.9 %
         at random nodes for a solve whose last change was 1.8 %). 0 switches it off.
+    cross_rank : int or None
+        Rank cap of each sweep's cross, if higher than ``r_max`` (None: ``r_max``); the result is then rounded
+        (TT-SVD, quasi-optimal) to ``r_max``. An interpolation at its pivots is not the best approximation of
+        its rank; rounding a richer one is closer to it.
     """
 
     r_max: int = 15
@@ -100,6 +104,7 @@ class FTSettings:
     transform: ValueTransform = field(default_factory=ValueTransform)
     incremental: bool = False
     holdout: int = 512
+    cross_rank: int | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.r_max, int) and self.r_max >= 1):
@@ -108,6 +113,8 @@ class FTSettings:
             raise ValueError(f"cross_tol = {self.cross_tol}: must be in (0, 1)")
         if not (isinstance(self.cross_sweeps, int) and self.cross_sweeps >= 1):
             raise ValueError(f"cross_sweeps = {self.cross_sweeps}: must be an integer >= 1")
+        if self.cross_rank is not None and not (isinstance(self.cross_rank, int) and self.cross_rank >= self.r_max):
+            raise ValueError(f"cross_rank = {self.cross_rank}: must be None or an integer >= r_max = {self.r_max}")
         if not (isinstance(self.holdout, int) and self.holdout >= 0):
             raise ValueError(f"holdout = {self.holdout}: must be an integer >= 0")
         if not (isinstance(self.policy_sweeps, int) and self.policy_sweeps >= 0):
@@ -337,9 +344,12 @@ def solve_ft(
                 w = settings.transform.forward(raw(idx))
                 return w - v.evaluate_indices(idx) if settings.incremental else w
 
-            res = cross(box, grid, r_max=settings.r_max, tol=settings.cross_tol, max_sweeps=settings.cross_sweeps,
+            res = cross(box, grid, r_max=settings.cross_rank or settings.r_max, tol=settings.cross_tol,
+                        max_sweeps=settings.cross_sweeps,
                         start=pivots, rng=settings.seed + k)  # fmt: skip
-            new = (v + res.train).round(settings.cross_tol, settings.r_max) if settings.incremental else res.train
+            new = (v + res.train) if settings.incremental else res.train
+            if settings.incremental or settings.cross_rank is not None:
+                new = new.round(settings.cross_tol, settings.r_max)
             misfit = holdout.misfit(kind, current, new)
             rms = 1.0 / np.sqrt(float(grid.size))
             norm = new.norm() * rms
