@@ -105,6 +105,22 @@ def test_history_records_residuals_ranks_and_evaluations():
         assert res.history[-1].kind == "bellman" and res.history[-1].rel_residual <= 1e-3
 
 
+def test_a_richer_cross_rounded_to_the_rank_cap_is_closer_to_the_fixed_point():
+    # the cross interpolates at its pivots; a higher-rank cross rounded by TT-SVD to r_max is nearer the best
+    # rank-r_max approximation (measured: 1.2e-2 -> 4.2e-3 at rank 3, 0.215 -> 0.167 at rank 2)
+    problem = LQPlusDecay()
+    ref = solve_policy_iteration(problem, _grids(7), tol=1e-10, max_iterations=200, search=EXACT_SEARCH).values
+    errors = []
+    for cross_rank in (None, 49):
+        s = FTSettings(r_max=3, cross_rank=cross_rank, search=EXACT_SEARCH, policy_sweeps=2)
+        res = solve_ft(problem, _grids(7), max_iterations=40, tol=1e-9, settings=s)
+        assert max(res.value.ranks) <= 3
+        errors.append(np.linalg.norm(res.value.to_full() - ref) / np.linalg.norm(ref))
+    assert errors[1] < 0.5 * errors[0]
+    with pytest.raises(ValueError, match="cross_rank"):
+        FTSettings(r_max=5, cross_rank=4)
+
+
 def test_same_inputs_same_output_bit_for_bit():
     problem = LQPlusDecay()
     s = FTSettings(r_max=5, search=EXACT_SEARCH, policy_sweeps=2)
