@@ -5,8 +5,9 @@ touchdown location, Hermite smoothing, verdict and cost) with the compiled greed
 (:mod:`autorot.planning._fast_policy`) and with the numpy reference path (``ValuePolicy(..., compiled=False)``),
 and, in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``):
 the floor the model's right-hand side sets. Reported: the median over the cases of each case's median time, the
-ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (the first call
-in this process, from numba's disk cache if present, and a cold compile in a subprocess with an empty cache).
+ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
+compiled policy and its first call in this process, from numba's disk cache if present, and the same in a
+subprocess with an empty cache).
 
     python benchmarks/plan.py [--value FILE] [--repeats 5] [--numpy-repeats 1] [--integrator euler] [--no-cold]
 
@@ -54,8 +55,8 @@ from autorot.ft import FunctionTrain, Grid
 from autorot.planning._fast_policy import CompiledSLPolicy
 p = Problem()
 v = FunctionTrain.constant(Grid(nodes=[np.linspace(a, b, 3) for a, b in zip(p.lower, p.upper)]), 1.0)
-fast = CompiledSLPolicy(p, v, SemiLagrangian())
 t0 = time.perf_counter()
+fast = CompiledSLPolicy(p, v, SemiLagrangian())  # compiles the kernel
 fast.bellman(0.5 * (p.lower + p.upper)[None])
 print(time.perf_counter() - t0)
 """
@@ -120,11 +121,11 @@ def main() -> None:
     info["grid"] = list(value.train.grid.shape)
 
     had_cache = cache_present()
-    fast = ValuePolicy(problem, value, scheme=scheme)
-    slow = ValuePolicy(problem, value, scheme=scheme, compiled=False)
     t0 = time.perf_counter()
+    fast = ValuePolicy(problem, value, scheme=scheme)  # builds the compiled kernel (numba's disk cache, or compiles)
     fast.normalized(0.5 * (np.asarray(problem.lower) + np.asarray(problem.upper)))
     first_call = time.perf_counter() - t0
+    slow = ValuePolicy(problem, value, scheme=scheme, compiled=False)
     cold = None if args.no_cold else cold_compile_s()
 
     rows = []

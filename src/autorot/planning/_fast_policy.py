@@ -16,7 +16,8 @@ and crossing of ``sl_step``, the multilinear function-train read (``FunctionTrai
 cell by binary search on the non-uniform nodes, blend the two core slices, multiply) and the transform's inverse.
 The tests check it against the numpy path at random states (tests/planning/test_fast_policy.py).
 
-Compilation happens at the first call (cached on disk, ``cache=True``); numba re-validates the cache against
+Compilation happens when a :class:`CompiledSLPolicy` is built (cached on disk, ``cache=True``), so that a
+plan's reported time is the plan's; numba re-validates the cache against
 this file only, so the guard below also hashes the modules whose functions it inlines.
 """
 
@@ -158,6 +159,7 @@ class CompiledSLPolicy:
         self._zoom_t = np.linspace(0.0, 1.0, search.zoom)  # the fractions of ControlSearch.zoom_controls
         self._tables = (self._p, self._fpar, self._ipar, self._nodes, self._node_start, self._cores,
                         self._core_start, self._ranks, self._coarse, self._zoom_t)  # fmt: skip
+        self.bellman(np.empty((0, 6)))  # compile (or load from numba's cache) now, not inside a timed plan
 
     def bellman(self, xn: FloatArray) -> tuple[FloatArray, FloatArray, int]:
         """``(values (n,), controls (n, 2), drift evaluations)`` at normalised states (n, 6), as ``sl_bellman``.
