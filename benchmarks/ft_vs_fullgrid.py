@@ -37,7 +37,7 @@ from autorot.dp.ftsolve import FTIteration, FTSettings, solve_ft  # noqa: E402
 from autorot.dp.fullgrid import IterationRecord, Result, interpolate, solve_sl_policy_iteration  # noqa: E402
 from autorot.dp.semilag import sl_bellman  # noqa: E402
 from autorot.dp.transform import TransformedValue  # noqa: E402
-from autorot.io import SolveSpec, problem_grid  # noqa: E402
+from autorot.io import SolveSpec, problem_grid, write_text_atomic  # noqa: E402
 from autorot.planning.cases import CASES, case_state  # noqa: E402
 from autorot.planning.planner import plan  # noqa: E402
 from autorot.planning.policy import ValuePolicy  # noqa: E402
@@ -198,8 +198,7 @@ def run_sl(args: argparse.Namespace) -> None:
     if args.save_oracle:
         np.savez_compressed(args.save_oracle, stored=full.stored, values=full.values, controls=full.controls,
                             ft_stored=w_ft)  # fmt: skip
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "ft_vs_fullgrid.json").write_text(json.dumps(out, indent=1, default=_json) + "\n")
+    write_text_atomic(args.out or RESULTS / "ft_vs_fullgrid.json", json.dumps(out, indent=1, default=_json) + "\n")
 
 
 def _json(x: object) -> object:
@@ -260,6 +259,7 @@ def main() -> None:
     ap.add_argument("--oracle-policy-sweeps", type=int, default=20, help="full-grid SL fixed-policy sweeps")
     ap.add_argument("--landable", type=float, default=1000.0, help="v threshold of the 'landable' node subset")
     ap.add_argument("--save-oracle", help="write the oracle's and FT's nodal arrays to this .npz")
+    ap.add_argument("--out", help="semi-Lagrangian results JSON (default benchmarks/results/ft_vs_fullgrid.json)")
     args = ap.parse_args()
     (run_sl if args.scheme == "semi_lagrangian" else run_mca)(args)
 
