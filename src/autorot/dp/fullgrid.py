@@ -424,6 +424,25 @@ def _start(mdp: _GridMDP, initial: ArrayLike | None) -> FloatArray:
     return v
 
 
+class _Recorder:
+    """Appends one :class:`IterationRecord` per sweep to ``history`` (and hands it to ``callback``)."""
+
+    def __init__(self, active_nodes: int, callback: Callable[[IterationRecord], None] | None) -> None:
+        self.active_nodes, self.callback = active_nodes, callback
+        self.history: list[IterationRecord] = []
+
+    def __call__(self, kind: Literal["bellman", "policy"], new: FloatArray, old: FloatArray, t0: float,
+                 evaluations: int) -> IterationRecord:  # fmt: skip
+        a, r = _residual(new, old)
+        rec = IterationRecord(iteration=len(self.history) + 1, kind=kind, abs_residual=a, rel_residual=r,
+                              wall_time_s=time.perf_counter() - t0, node_evaluations=self.active_nodes,
+                              drift_evaluations=evaluations)  # fmt: skip
+        self.history.append(rec)
+        if self.callback is not None:
+            self.callback(rec)
+        return rec
+
+
 def _check_common(tol: float, max_iterations: int, max_dt: float) -> None:
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol = {tol}: must be finite and > 0")
@@ -455,21 +474,10 @@ def _solve(
     mdp = _GridMDP(problem, grid, search, chunk, cache_bytes, incumbent)
     v = _start(mdp, initial)
     controls = np.full((mdp.size, mdp.m), np.nan)
-    history: list[IterationRecord] = []
     status = Status.MAX_ITERATIONS
     policy_bytes = 0
-    n_act = int(mdp.active.size)
-
-    def record(kind: Literal["bellman", "policy"], new: FloatArray, old: FloatArray, t0: float,
-               evaluations: int) -> IterationRecord:  # fmt: skip
-        a, r = _residual(new, old)
-        rec = IterationRecord(iteration=len(history) + 1, kind=kind, abs_residual=a, rel_residual=r,
-                              wall_time_s=time.perf_counter() - t0, node_evaluations=n_act,
-                              drift_evaluations=evaluations)  # fmt: skip
-        history.append(rec)
-        if callback is not None:
-            callback(rec)
-        return rec
+    record = _Recorder(int(mdp.active.size), callback)
+    history = record.history
 
     try:
         for _ in range(max_iterations):
@@ -782,20 +790,9 @@ def solve_sl_policy_iteration(
         raise ValueError(f"initial has {np.size(v0)} values, the grid {n} nodes")
     w = sg.store(np.asarray(v0, dtype=float))
     controls = np.full((n, m), np.nan)
-    n_act = int(np.count_nonzero(~np.asarray(problem.absorbing(sg.points), dtype=bool)))
-    history: list[IterationRecord] = []
+    record = _Recorder(int(np.count_nonzero(~np.asarray(problem.absorbing(sg.points), dtype=bool))), callback)
+    history = record.history
     status = Status.MAX_ITERATIONS
-
-    def record(kind: Literal["bellman", "policy"], new: FloatArray, old: FloatArray, t0: float,
-               evaluations: int) -> IterationRecord:  # fmt: skip
-        a, r = _residual(new, old)
-        rec = IterationRecord(iteration=len(history) + 1, kind=kind, abs_residual=a, rel_residual=r,
-                              wall_time_s=time.perf_counter() - t0, node_evaluations=n_act,
-                              drift_evaluations=evaluations)  # fmt: skip
-        history.append(rec)
-        if callback is not None:
-            callback(rec)
-        return rec
 
     try:
         for _ in range(max_iterations):
