@@ -443,6 +443,46 @@ class _Recorder:
         return rec
 
 
+def _modified_policy_iteration(
+    v: FloatArray,
+    bellman: Callable[[FloatArray], tuple[FloatArray, int, object]],
+    policy: Callable[[FloatArray, object], tuple[FloatArray, int]],
+    record: _Recorder,
+    tol: float,
+    max_iterations: int,
+    policy_sweeps: int,
+) -> tuple[FloatArray, Status]:
+    """Bellman sweeps, each followed by up to ``policy_sweeps`` sweeps of its frozen policy, until the Bellman
+    change is <= tol: ``bellman(v) -> (T v, drift evaluations, policy or None)``, ``policy(v, pol) -> (T_pi v,
+    drift evaluations)``. Returns the last complete iterate and how the iteration ended."""
+    try:
+        for _ in range(max_iterations):
+            t0 = time.perf_counter()
+            new, ev, pol = bellman(v)
+            rec = record("bellman", new, v, t0, ev)
+            v = new
+            if not np.all(np.isfinite(v)):
+                return v, Status.NOT_FINITE
+            if rec.rel_residual <= tol:
+                return v, Status.CONVERGED
+            if pol is None:
+                continue
+            for _ in range(policy_sweeps):
+                t0 = time.perf_counter()
+                new, ev = policy(v, pol)
+                rec = record("policy", new, v, t0, ev)
+                v = new
+                # stop early only once the frozen policy is evaluated far below the target: stopping at tol
+                # itself left one T_pi sweep per outer iteration near the end, i.e. value iteration
+                if rec.rel_residual <= POLICY_EARLY_STOP * tol or not np.isfinite(rec.rel_residual):
+                    break
+            if not np.all(np.isfinite(v)):
+                return v, Status.NOT_FINITE
+    except KeyboardInterrupt:
+        return v, Status.INTERRUPTED
+    return v, Status.MAX_ITERATIONS
+
+
 def _check_common(tol: float, max_iterations: int, max_dt: float) -> None:
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol = {tol}: must be finite and > 0")
@@ -474,41 +514,20 @@ def _solve(
     mdp = _GridMDP(problem, grid, search, chunk, cache_bytes, incumbent)
     v = _start(mdp, initial)
     controls = np.full((mdp.size, mdp.m), np.nan)
-    status = Status.MAX_ITERATIONS
     policy_bytes = 0
     record = _Recorder(int(mdp.active.size), callback)
     history = record.history
+    want = method == "policy_iteration"
 
-    try:
-        for _ in range(max_iterations):
-            t0 = time.perf_counter()
-            want = method == "policy_iteration"
-            new, pol, ev = _bellman_sweep(mdp, v, controls, max_dt, want, progress)
-            rec = record("bellman", new, v, t0, ev)
-            v = new
-            if not np.all(np.isfinite(v)):
-                status = Status.NOT_FINITE
-                break
-            if rec.rel_residual <= tol:
-                status = Status.CONVERGED
-                break
-            if pol is None:
-                continue
+    def bellman(v: FloatArray) -> tuple[FloatArray, int, object]:
+        nonlocal policy_bytes
+        new, pol, ev = _bellman_sweep(mdp, v, controls, max_dt, want, progress)
+        if pol is not None:
             policy_bytes = max(policy_bytes, pol.nbytes)
-            for _ in range(policy_sweeps):
-                t0 = time.perf_counter()
-                new = _policy_sweep(mdp, v, pol)
-                rec = record("policy", new, v, t0, 0)
-                v = new
-                # stop early only once the frozen policy is evaluated far below the target: stopping at tol
-                # itself left one T_pi sweep per outer iteration near the end, i.e. value iteration
-                if rec.rel_residual <= POLICY_EARLY_STOP * tol or not np.isfinite(rec.rel_residual):
-                    break
-            if not np.all(np.isfinite(v)):
-                status = Status.NOT_FINITE
-                break
-    except KeyboardInterrupt:
-        status = Status.INTERRUPTED
+        return new, ev, pol
+
+    v, status = _modified_policy_iteration(v, bellman, lambda v, pol: (_policy_sweep(mdp, v, pol), 0), record,
+                                           tol, max_iterations, policy_sweeps)  # fmt: skip
     memory = MemoryUse(values_bytes=v.nbytes + controls.nbytes + mdp.initial.nbytes,
                        geometry_bytes=mdp.geometry_bytes(), drift_cache_bytes=mdp.cache_bytes(),
                        policy_bytes=policy_bytes + mdp.incumbent_bytes(), cached_levels=mdp.cached_levels)  # fmt: skip
@@ -792,32 +811,13 @@ def solve_sl_policy_iteration(
     controls = np.full((n, m), np.nan)
     record = _Recorder(int(np.count_nonzero(~np.asarray(problem.absorbing(sg.points), dtype=bool))), callback)
     history = record.history
-    status = Status.MAX_ITERATIONS
 
-    try:
-        for _ in range(max_iterations):
-            t0 = time.perf_counter()
-            new, ev = _sl_bellman_sweep(sg, w, controls, incumbent, progress)
-            rec = record("bellman", new, w, t0, ev)
-            w = new
-            if not np.all(np.isfinite(w)):
-                status = Status.NOT_FINITE
-                break
-            if rec.rel_residual <= tol:
-                status = Status.CONVERGED
-                break
-            for _ in range(policy_sweeps):
-                t0 = time.perf_counter()
-                new, ev = _sl_policy_sweep(sg, w, controls)
-                rec = record("policy", new, w, t0, ev)
-                w = new
-                if rec.rel_residual <= POLICY_EARLY_STOP * tol or not np.isfinite(rec.rel_residual):
-                    break
-            if not np.all(np.isfinite(w)):
-                status = Status.NOT_FINITE
-                break
-    except KeyboardInterrupt:
-        status = Status.INTERRUPTED
+    def bellman(w: FloatArray) -> tuple[FloatArray, int, object]:
+        new, ev = _sl_bellman_sweep(sg, w, controls, incumbent, progress)
+        return new, ev, controls
+
+    w, status = _modified_policy_iteration(w, bellman, lambda w, pol: _sl_policy_sweep(sg, w, pol), record, tol,
+                                           max_iterations, policy_sweeps)  # fmt: skip
     values = w if transform is None else transform.inverse(w)
     memory = MemoryUse(values_bytes=w.nbytes + controls.nbytes + (0 if transform is None else values.nbytes),
                        geometry_bytes=sg.points.nbytes, drift_cache_bytes=0, policy_bytes=0,
