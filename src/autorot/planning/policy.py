@@ -21,6 +21,7 @@ from ..dp.problem import Problem
 from ..dp.semilag import SemiLagrangian, sl_bellman
 from ..dp.transform import TransformedValue
 from ..ft import FunctionTrain
+from ..model.integrate import rk4_step
 from ._fast_policy import CompiledSLPolicy, compiled_policy_supported
 
 __all__ = ["ValuePolicy"]
@@ -54,6 +55,13 @@ class ValuePolicy:
         self._lower = np.asarray(problem.lower, dtype=float)
         self._upper = np.asarray(problem.upper, dtype=float)
         self.drift_evaluations = 0
+        # the rollout's model kernels compile (or load from numba's cache) now, with the policy's, not inside
+        # the first timed plan (a fresh clone's first plan otherwise reports ~1.7 s of compilation)
+        centre = 0.5 * (np.asarray(problem.state_lower) + np.asarray(problem.state_upper))
+        u_mid = problem.denormalize_control(
+            0.5 * (np.asarray(problem.control_lower) + np.asarray(problem.control_upper))
+        )
+        rk4_step(centre, u_mid, 0.05, problem.model)
 
     def _geometry(self, xn: np.ndarray) -> tuple[NodeGeometry, np.ndarray]:
         n, d = xn.shape
