@@ -439,7 +439,18 @@ def _cmd_track(args: argparse.Namespace) -> None:
     if args.reference == "direct" and args.value is not None:
         raise UserError("autorot track: --value is for --reference ftdp; the direct method needs no value function")
     value = _value_for(problem, args.value) if args.reference == "ftdp" else None
-    result = plan_and_track(x0, problem, reference=args.reference, value=value)
+    solver = None
+    if args.preset != "problem":
+        if args.reference != "direct":
+            raise UserError(f"autorot track: --preset {args.preset} is for --reference direct")
+        try:
+            from .baselines.direct import DirectOptions, DirectSolver
+        except ModuleNotFoundError as exc:
+            if exc.name != "casadi":
+                raise
+            raise UserError("reference 'direct' needs CasADi: pip install 'autorot[direct]'") from None
+        solver = DirectSolver(problem, DirectOptions.for_6dof())
+    result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver)
     if args.plot:
         from .plotting import plot_tracking
 
@@ -484,6 +495,10 @@ def _add_track(sub) -> None:
                         "baseline (needs autorot[direct])")  # fmt: skip
     p.add_argument("--value", help="value-function file for --reference ftdp (default: the cached one, solved first "
                    "if absent)")  # fmt: skip
+    p.add_argument("--preset", choices=["problem", "6dof"], default="problem",
+                   help="direct-method options for --reference direct: problem (default, the problem as specified, "
+                        "as in autorot compare) or 6dof (DirectOptions.for_6dof: blade-loading limit 0.12 and "
+                        "touchdown pitch <= 3 deg, for the 6-DOF rotor and tail wheel)")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--plot", help="write the paper's Fig. 7 for the flight (PNG)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

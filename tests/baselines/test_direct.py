@@ -382,3 +382,14 @@ def test_blade_loading_limit_holds_and_still_lands(case1):
     assert limited.landed_safely, limited.status.message
     # imposed at the RK4 stages, checked here at the interval starts on the numpy model's own inflow
     assert np.max(_blade_loading(limited.trajectory, PROBLEM)) <= 0.12 * (1.0 + 1e-5)
+
+
+def test_6dof_preset_adds_the_rotor_and_tail_wheel_limits_and_keeps_the_defaults():
+    default = DirectOptions()
+    preset = DirectOptions.for_6dof()
+    assert default.blade_loading_max is None and default.touchdown_theta_max == pytest.approx(math.radians(10.0))
+    assert preset.blade_loading_max == 0.12
+    assert preset.touchdown_theta_max == pytest.approx(math.radians(3.0))
+    assert DirectOptions.for_6dof(intervals=30).intervals == 30
+    with pytest.raises(ValueError, match="blade_loading_max"):
+        DirectOptions.for_6dof(blade_loading_max=2.0)

@@ -138,6 +138,24 @@ def test_pitch_limit_shrinks_near_the_ground():
     assert trk.theta_limit(mid) == pytest.approx(0.5 * (g.limits.theta + sl.theta_max))
 
 
+def test_forward_speed_envelope_caps_the_vx_reference_only_when_enabled():
+    g = load_gains()
+    assert g.slow_landing.forward_deceleration == 0.0  # packaged: off (gains.toml says why)
+    ref = lambda tau: Reference(x=20.0 * tau, z=-5.0, vx=20.0, vz=0.0)  # noqa: E731
+    m = _level_measurement(5.0)
+    trk = Tracker(gains=g, u_trim=U_TRIM)
+    _, _, log = trk.step(trk.initial_state(m), ref, m)
+    assert log.v_ref[0] == pytest.approx(20.0)
+    sl = dataclasses.replace(g.slow_landing, forward_deceleration=4.0, forward_speed=2.0)
+    trk = Tracker(gains=dataclasses.replace(g, slow_landing=sl), u_trim=U_TRIM)
+    _, _, log = trk.step(trk.initial_state(m), ref, m)
+    # sqrt(v_td^2 + 2 a_x h) at the lowest wheel's height: the same constant-deceleration profile as for v_z
+    assert log.v_ref[0] == pytest.approx(math.sqrt(2.0**2 + 2.0 * 4.0 * m.height))
+    high = _level_measurement(60.0)
+    _, _, log = trk.step(trk.initial_state(high), ref, high)
+    assert log.v_ref[0] == pytest.approx(20.0)  # far above the ground the cap does not bind
+
+
 @settings(max_examples=60)
 @given(
     height=st.floats(0.0, 100.0),

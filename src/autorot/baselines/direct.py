@@ -247,6 +247,29 @@ class DirectOptions:
             put(self, "blade_loading_max", _real("blade_loading_max (C_T/sigma)", self.blade_loading_max, 0.0, 1.0,
                                                  open_lo=True))  # fmt: skip
 
+    @classmethod
+    def for_6dof(cls, **overrides: object) -> DirectOptions:
+        """Preset for references flown on the 6-DOF model (``autorot track --reference direct --preset 6dof``).
+
+        The defaults are the problem as specified (for ``autorot compare``); a reference for the 6-DOF blade-element
+        model needs two more limits: ``blade_loading_max = 0.12`` (its rotor stalls at C_T/sigma 0.124-0.131) and
+        ``touchdown_theta_max = 3 deg``: the S-58's tail wheel is 9 m aft of the CG, so at the default 10 deg the
+        tail wheel touches while the 3-DOF point (the main wheels) is still ~1 m up, and the 6-DOF lands early,
+        still in the planned flare. Measured on the 6dof case (packaged tracker gains): touchdown v_z 3.33 m/s,
+        v_x 8.99 m/s against 4.45 / 6.98 with the blade-loading limit alone and 5.85 / 4.0 with neither; no
+        safe landing yet. Tighter variants made the 6dof NLP infeasible (IPOPT not converged): rotor_speed_min
+        0.8, touchdown_vx_max 1.0, pitch_limit 15 or 18 deg, pitch_rate_limit 0.25 rad/s.
+
+        Examples
+        --------
+        >>> o = DirectOptions.for_6dof()
+        >>> o.blade_loading_max, round(math.degrees(o.touchdown_theta_max), 6)
+        (0.12, 3.0)
+        """
+        preset: dict[str, object] = {"blade_loading_max": 0.12, "touchdown_theta_max": math.radians(3.0)}
+        preset.update(overrides)
+        return cls(**preset)  # type: ignore[arg-type]
+
     def limits(self, problem: Problem) -> TranscriptionLimits:
         """The transcription's bounds: the problem's boxes intersected with the path and touchdown constraints.
 

@@ -196,6 +196,11 @@ class SlowLandingGains:
         Pitch attitude the reference is brought to in the slow-landing mode, rad.
     attitude_rate : float
         Rate limit of the attitude references on the way to ``(0, theta)``, rad/s.
+    forward_deceleration : float
+        Deceleration ``a_x`` of the forward-speed envelope: in the tracking mode the forward-speed reference is
+        capped at ``sqrt(forward_speed² + 2 a_x h)`` (h the height of the lowest wheel), m/s²; 0 disables it.
+    forward_speed : float
+        Touchdown forward speed of that envelope, m/s.
     """
 
     reset_height: float = field(metadata=_u("m"))
@@ -205,6 +210,8 @@ class SlowLandingGains:
     theta_max: float = field(metadata=_u("rad", hi=math.pi / 2))
     theta: float = field(metadata=_u("rad", lo=-math.pi / 4, lo_open=False, hi=math.pi / 4))
     attitude_rate: float = field(metadata=_u("rad/s"))
+    forward_deceleration: float = field(metadata=_u("m/s^2", lo_open=False))
+    forward_speed: float = field(metadata=_u("m/s", lo_open=False))
 
     def __post_init__(self) -> None:
         _validate(self)

@@ -69,6 +69,22 @@ limit (``DirectOptions(blade_loading_max=0.12)``, C_T/σ at every RK4 stage) the
 v_z 4.45 m/s (from 5.85) but v_xb 7.0 m/s (from 4.0) with the rotor still at 92 %, case 1 at v_z 4.3, v_xb 6.8 m/s:
 the limited plan is no longer beyond the rotor, and the remaining gap is the tracker's final second.
 
+Session-5 study (one run each; scratch script flying cached direct references with gain overrides; the CLI runs
+``autorot track --case 6dof --reference direct --preset 6dof``). Two findings:
+
+* the tail wheel: the S-58's tail wheel is 9 m aft of the CG, so above ~3° nose up it is the lowest point; the
+  direct references touch down at θ 10° and flare at 17-24° below 5 m, where the 6-DOF touches tail first while
+  the 3-DOF point is still 1-3 m up. :meth:`DirectOptions.for_6dof <autorot.baselines.direct.DirectOptions.for_6dof>`
+  (blade loading 0.12, touchdown θ ≤ 3°) gives, with the packaged gains, v_z 3.33 m/s (from 4.45), but v_x 8.99;
+* the forward speed: the tracker arrives at the reset 3 m/s faster than the plan (the 6-DOF's pitch is held
+  below the plan's by the near-ground pitch limit). The forward-speed envelope (``slow_landing.forward_deceleration``,
+  off in the packaged set) at 4 m/s² with ``collective_max`` 14.5° lands that reference at v_x 3.10, v_z 2.68 m/s,
+  θ 5.9°, rotor ≥ 73.9 %; with v_zb bandwidths 2.5/7.5 rad/s and ref_r 40 at v_x 2.55, v_z 1.88 m/s, θ −1.3°,
+  φ 0.4° -- every touchdown limit met -- but the rotor falls to 62 % in the last second (collective_max 12°:
+  rotor 71.9 %, v_z 3.22). Still a knife edge (a_x 4.5: v_x 4.4; 5: v_x 5.6, v_z 6.8 m/s). Tighter references
+  (rotor_speed_min 0.8 or 0.75 with θ_td 3°, touchdown_vx_max 1.0, pitch_limit 15-18°, pitch_rate_limit
+  0.25 rad/s) made the 6dof NLP infeasible for IPOPT. No closed-loop safe landing yet.
+
 Examples
 --------
 The body-velocity reference rotation is orthonormal and equals the printed matrix at φ = ψ = 0:
@@ -495,6 +511,10 @@ class Tracker:
             v_ref = np.array([m.v_earth[0], m.v_earth[1], sl.descent_rate])
         # near-ground descent-rate envelope: a constant-deceleration profile down to v_td at the ground
         v_ref[2] = min(v_ref[2], math.sqrt(sl.descent_rate**2 + 2.0 * sl.deceleration * max(m.height, 0.0)))
+        if mode is TrackerMode.TRACKING and sl.forward_deceleration > 0.0:
+            # forward-speed envelope: the same constant-deceleration profile for v_x
+            cap = math.sqrt(sl.forward_speed**2 + 2.0 * sl.forward_deceleration * max(m.height, 0.0))
+            v_ref[0] = min(v_ref[0], cap)
         # paper Table 4 "TD speed v_ref": shape the reference in the trajectory frame, where it is smooth;
         # the rotation into body axes (eq 26) comes after, so that it stays consistent with the measurement
         ref_td = td2_step(ref_td, v_ref, self.ref_r, h, h)
