@@ -1,5 +1,7 @@
 """Value-function files: round trip, wrong problem, corrupt and truncated files, checkpoint and resume."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -101,6 +103,32 @@ def test_problem_grid_clusters_heights_towards_the_ground():
     assert np.all(np.diff(np.diff(z)) < 0)  # spacing shrinks towards the ground
     # the others uniform (lo + (hi - lo) s against linspace: round-off of the normalised box, |x| <= 21)
     np.testing.assert_allclose(g.nodes[3], np.linspace(p.lower[3], p.upper[3], 7), rtol=0, atol=1e-13)
+
+
+def test_landing_grid_holds_the_safe_landing_limits_as_nodes():
+    """planner.md sec. 7: nodes at v_z = 0, 2 m/s, v_x = 0, +-3 m/s, theta = +-12 deg, q = 0, +-10 deg/s."""
+    from autorot.io import SolveSpec, nodes_with_breakpoints, problem_grid
+
+    p = Problem()
+    g = problem_grid(p, 13, z_power=2.0, kind="landing")
+    assert g.shape == (13, 10, 10, 9, 7, 7) and g.size == 573_300
+    np.testing.assert_array_equal(g.nodes[0], problem_grid(p, 13, z_power=2.0).nodes[0])
+    si = p.normalize(np.ones(6))  # normalised units per SI unit
+    must = {1: (-3.0, 0.0, 3.0), 2: (0.0, 2.0), 3: (-math.radians(12), math.radians(12)),
+            4: (-math.radians(10), 0.0, math.radians(10)), 5: (p.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
+    for k, values in must.items():
+        nodes = g.nodes[k]
+        assert nodes[0] == pytest.approx(p.lower[k]) and nodes[-1] == pytest.approx(p.upper[k])
+        assert np.all(np.diff(nodes) > 0)
+        for v in values:
+            assert np.min(np.abs(nodes - v * si[k])) < 1e-12, (k, v)
+    # the free nodes spread evenly inside each gap between breakpoints
+    np.testing.assert_allclose(nodes_with_breakpoints(0.0, 10.0, [2.0], 6), [0, 2, 4, 6, 8, 10], atol=1e-15)
+    with pytest.raises(ValueError, match="cannot hold"):
+        nodes_with_breakpoints(0.0, 1.0, [0.2, 0.5, 0.7], 4)
+    assert SolveSpec(grid="landing").level_grid(p, 13).shape == g.shape
+    with pytest.raises(ValueError, match="grid = 'fine'"):
+        SolveSpec(grid="fine")
 
 
 def test_default_value_prefers_the_cache_then_a_fitting_packaged_file(solved, tmp_path, monkeypatch):

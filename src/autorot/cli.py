@@ -171,7 +171,7 @@ def _cmd_solve(args: argparse.Namespace) -> None:
 
     problem = _problem(args.vehicle)
     spec = SolveSpec(levels=args.levels, r_max=args.max_rank, tol=args.tol, iterations_per_level=args.iterations,
-                     scheme=args.scheme, dt=args.dt, estimator=args.estimator)  # fmt: skip
+                     scheme=args.scheme, dt=args.dt, estimator=args.estimator, grid=args.grid)  # fmt: skip
     out = args.out or str(default_cache_dir() / f"value-{problem.digest[:16]}.npz")
     bar = None
     if sys.stderr.isatty() and not args.no_progress:
@@ -263,6 +263,9 @@ def _add_solve(sub) -> None:
     p.add_argument("--estimator", choices=["single", "double"], default=d.estimator,
                    help=f"Bellman minimum on one train or chosen on one and priced on a second (double, twice "
                         f"the work; less biased low) (default {d.estimator})")  # fmt: skip
+    p.add_argument("--grid", choices=["uniform", "landing"], default=d.grid,
+                   help=f"nodes of each level: LEVELS per dimension, or LEVELS heights and fewer nodes elsewhere, "
+                        f"among them the safe-landing limits (13 -> 13x10x10x9x7x7) (default {d.grid})")  # fmt: skip
     p.add_argument("--out", help="value-function file (default: the user cache directory)")
     p.add_argument("--plot", help="write the convergence history as the paper's Fig. 3 (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

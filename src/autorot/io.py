@@ -84,6 +84,9 @@ class SolveSpec:
     estimator : {"single", "double"}
         The Bellman minimum on one train, or chosen on one and priced on a second
         (:class:`~autorot.dp.ftsolve.FTSettings`; semi-Lagrangian only).
+    grid : {"uniform", "landing"}
+        The nodes of each level (:func:`problem_grid`): ``levels`` nodes per dimension, or the landing grid
+        with ``levels`` heights and fewer nodes elsewhere, among them the safe-landing limits.
     """
 
     levels: tuple[int, ...] = (12,)
@@ -99,6 +102,7 @@ class SolveSpec:
     transform_scale: float = 100.0
     z_power: float = 2.0
     estimator: str = "single"
+    grid: str = "uniform"
 
     def __post_init__(self) -> None:
         if not self.levels or any((not isinstance(n, int)) or n < 3 for n in self.levels):
@@ -115,9 +119,15 @@ class SolveSpec:
             raise ValueError(f"scheme = {self.scheme!r}: expected 'semi_lagrangian' or 'mca'")
         if not (isinstance(self.z_power, int | float) and 1.0 <= self.z_power <= 4.0):
             raise ValueError(f"z_power = {self.z_power}: must be in [1, 4]")
+        if self.grid not in ("uniform", "landing"):
+            raise ValueError(f"grid = {self.grid!r}: expected 'uniform' or 'landing'")
         self.value_transform()  # validates transform and its scale
         self.semi_lagrangian()  # validates dt
         self.settings()  # validates the estimator with the scheme
+
+    def level_grid(self, problem: Problem, n: int) -> Grid:
+        """The grid of the level with ``n`` (height) nodes."""
+        return problem_grid(problem, n, self.z_power, self.grid)
 
     def semi_lagrangian(self) -> SemiLagrangian | None:
         return SemiLagrangian(dt=self.dt, dt_min=min(0.05, self.dt)) if self.scheme == "semi_lagrangian" else None
@@ -152,14 +162,72 @@ class ValueFile:
         return ValuePolicy(problem, self.values(), scheme=self.spec.semi_lagrangian())
 
 
-def problem_grid(problem: Problem, n: int, z_power: float = 1.0) -> Grid:
-    """The grid with ``n`` nodes per dimension on the problem's (normalised) box, the heights clustered
-    towards the ground by ``z_k = z_min (1 - k / (n - 1))^z_power`` (uniform in the other dimensions)."""
+# nodes per dimension of a "landing" grid relative to the heights' N (the 13-10-10-9-7-7 grid at N = 13)
+LANDING_GRID_SHARE = (1.0, 10 / 13, 10 / 13, 9 / 13, 7 / 13, 7 / 13)
+
+
+def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "uniform") -> Grid:
+    """The grid of one multigrid level on the problem's (normalised) box.
+
+    The heights are clustered towards the ground by ``z_k = z_min (1 - k / (n - 1))^z_power``. ``kind``:
+
+    - ``"uniform"``: ``n`` nodes in every dimension, uniform in all but the height;
+    - ``"landing"`` (planner.md sec. 7, "resolution where it matters"): ``round(n * LANDING_GRID_SHARE[k])``
+      nodes in dimension k, among them the safe-landing limits (v_z = 0 and its limit, v_x = 0 and +-its limit,
+      theta = +-its limit, q = 0 and +-its limit, the nominal rotor speed), the rest filling the widest gaps
+      (:func:`nodes_with_breakpoints`). At n = 13 it is planner.md sec. 7's 573,300-node grid shape.
+
+    Examples
+    --------
+    >>> import math
+    >>> p = Problem()
+    >>> g = problem_grid(p, 13, 2.0, "landing")
+    >>> g.shape
+    (13, 10, 10, 9, 7, 7)
+    >>> vx = p.denormalize(np.stack([np.zeros(10), g.nodes[1], *[np.ones(10)] * 4], axis=1))[:, 1]
+    >>> [round(float(v), 2) for v in vx]
+    [-5.0, -3.0, 0.0, 3.0, 7.5, 12.0, 16.5, 21.0, 25.5, 30.0]
+    """
+    if kind not in ("uniform", "landing"):
+        raise ValueError(f"grid kind = {kind!r}: expected 'uniform' or 'landing'")
     s = np.linspace(0.0, 1.0, n)
     nodes = [lo + (hi - lo) * s for lo, hi in zip(problem.lower, problem.upper, strict=True)]
+    if kind == "landing":
+        scale = problem.normalize(np.ones(6))
+        for k, pts in _landing_breakpoints(problem).items():
+            nodes[k] = nodes_with_breakpoints(problem.lower[k], problem.upper[k], np.asarray(pts) * scale[k],
+                                              max(2, round(n * LANDING_GRID_SHARE[k])))  # fmt: skip
     nodes[0] = problem.lower[0] * (1.0 - s) ** z_power  # the ground (z = 0) is the upper end
     nodes[0][-1] = 0.0
     return Grid(nodes=nodes)
+
+
+def _landing_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
+    """SI values each landing-grid dimension must hold as nodes (where they lie inside the box)."""
+    vz, vx, th, q = problem.landing_vz_max, problem.landing_vx_max, problem.landing_theta_max, problem.landing_q_max
+    return {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q),
+            5: (problem.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
+
+
+def nodes_with_breakpoints(lo: float, hi: float, breakpoints: Sequence[float], n: int) -> np.ndarray:
+    """``n`` increasing nodes on [lo, hi]: the ends, every breakpoint strictly inside, and the others spread
+    evenly inside the gaps between them, each next node to the gap whose spacing is then the widest (the first
+    of equal ones; deterministic).
+
+    >>> nodes_with_breakpoints(0.0, 8.0, [1.0], 5).tolist()
+    [0.0, 1.0, 3.3333333333333335, 5.666666666666667, 8.0]
+    """
+    pts = sorted({float(lo), float(hi), *(float(b) for b in breakpoints if lo < b < hi)})
+    if len(pts) > n:
+        raise ValueError(f"{n} nodes cannot hold the {len(pts)} ends and breakpoints {pts}")
+    gaps = np.diff(pts)
+    extra = np.zeros(gaps.size, dtype=int)
+    for _ in range(n - len(pts)):
+        extra[int(np.argmax(gaps / (extra + 1)))] += 1
+    out = [pts[0]]
+    for a, b, k in zip(pts[:-1], pts[1:], extra, strict=True):
+        out.extend(a + (b - a) * np.arange(1, k + 2) / (k + 1))
+    return np.array(out)
 
 
 def save_value(path: str | os.PathLike, vf: ValueFile) -> Path:
@@ -269,7 +337,7 @@ def solve_to_file(
             ck = None  # a checkpoint of another problem or a broken one: start afresh
         if ck is not None and ck.spec == spec:
             history, level0, value = list(ck.history), ck.level, ck.value
-    grids = [problem_grid(problem, n, spec.z_power) for n in spec.levels]
+    grids = [spec.level_grid(problem, n) for n in spec.levels]
     result: FTResult | None = None
     for level in range(level0, len(grids)):
         grid = grids[level]
