@@ -171,7 +171,8 @@ def _cmd_solve(args: argparse.Namespace) -> None:
 
     problem = _problem(args.vehicle)
     spec = SolveSpec(levels=args.levels, r_max=args.max_rank, tol=args.tol, iterations_per_level=args.iterations,
-                     scheme=args.scheme, dt=args.dt, estimator=args.estimator, grid=args.grid)  # fmt: skip
+                     scheme=args.scheme, dt=args.dt, estimator=args.estimator, grid=args.grid,
+                     solver=args.solver, policy_sweeps=args.policy_sweeps)  # fmt: skip
     out = args.out or str(default_cache_dir() / f"value-{problem.digest[:16]}.npz")
     bar = None
     if sys.stderr.isatty() and not args.no_progress:
@@ -266,6 +267,11 @@ def _add_solve(sub) -> None:
     p.add_argument("--grid", choices=["uniform", "landing"], default=d.grid,
                    help=f"nodes of each level: LEVELS per dimension, or LEVELS heights and fewer nodes elsewhere, "
                         f"among them the safe-landing limits (13 -> 13x10x10x9x7x7) (default {d.grid})")  # fmt: skip
+    p.add_argument("--solver", choices=["ft", "exact"], default=d.solver,
+                   help="FT-DP, or the exact full-grid iteration compressed to the rank cap at the end (for grids "
+                        f"of up to ~10^6 nodes; ITERATIONS then counts Bellman sweeps) (default {d.solver})")
+    p.add_argument("--policy-sweeps", type=int, default=d.policy_sweeps,
+                   help=f"fixed-policy sweeps after each Bellman sweep (default {d.policy_sweeps})")
     p.add_argument("--out", help="value-function file (default: the user cache directory)")
     p.add_argument("--plot", help="write the convergence history as the paper's Fig. 3 (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ._files import atomic_path
+from .dp.exact import solve_exact
 from .dp.ftsolve import FTIteration, FTResult, FTSettings, FTStatus, solve_ft
 from .dp.problem import Problem
 from .dp.semilag import SemiLagrangian
@@ -87,6 +88,11 @@ class SolveSpec:
     grid : {"uniform", "landing"}
         The nodes of each level (:func:`problem_grid`): ``levels`` nodes per dimension, or the landing grid
         with ``levels`` heights and fewer nodes elsewhere, among them the safe-landing limits.
+    solver : {"ft", "exact"}
+        FT-DP (:func:`~autorot.dp.ftsolve.solve_ft`), or the exact full-grid iteration compressed to ``r_max``
+        at the end (:func:`~autorot.dp.exact.solve_exact`; semi-Lagrangian, policy iteration, single
+        estimator). For ``"exact"``, ``iterations_per_level`` counts Bellman sweeps, each followed by up to
+        ``policy_sweeps`` fixed-policy sweeps.
     """
 
     levels: tuple[int, ...] = (12,)
@@ -103,6 +109,7 @@ class SolveSpec:
     z_power: float = 2.0
     estimator: str = "single"
     grid: str = "uniform"
+    solver: str = "ft"
 
     def __post_init__(self) -> None:
         if not self.levels or any((not isinstance(n, int)) or n < 3 for n in self.levels):
@@ -121,6 +128,12 @@ class SolveSpec:
             raise ValueError(f"z_power = {self.z_power}: must be in [1, 4]")
         if self.grid not in ("uniform", "landing"):
             raise ValueError(f"grid = {self.grid!r}: expected 'uniform' or 'landing'")
+        if self.solver not in ("ft", "exact"):
+            raise ValueError(f"solver = {self.solver!r}: expected 'ft' or 'exact'")
+        if self.solver == "exact" and (self.scheme != "semi_lagrangian" or self.method != "policy_iteration"
+                                       or self.estimator != "single"):  # fmt: skip
+            raise ValueError(f"solver = 'exact' needs scheme 'semi_lagrangian', method 'policy_iteration' and "
+                             f"estimator 'single' (got {self.scheme!r}, {self.method!r}, {self.estimator!r})")
         self.value_transform()  # validates transform and its scale
         self.semi_lagrangian()  # validates dt
         self.settings()  # validates the estimator with the scheme
@@ -318,7 +331,8 @@ def solve_to_file(
     *,
     progress: Callable[[FTIteration], None] | None = None,
 ) -> ValueFile:
-    """Multilevel FT solve written to ``path``, with a checkpoint after every iteration.
+    """Multilevel solve (``spec.solver``: FT-DP or the exact full-grid iteration) written to ``path``, with a
+    checkpoint after every iteration (the exact solver's: after every outer iteration).
 
     The checkpoint ``<path>.partial.npz`` holds the latest value function, its level and history; if it exists
     for the same problem and spec, the solve resumes from it (an interruption loses at most the iteration
@@ -342,7 +356,7 @@ def solve_to_file(
     for level in range(level0, len(grids)):
         grid = grids[level]
         start = None if value is None else (value if value.grid == grid else value.prolong(grid))
-        done_here = sum(1 for h in history if h.level == level)
+        done_here = sum(1 for h in history if h.level == level and (spec.solver == "ft" or h.kind == "bellman"))
         left = spec.iterations_per_level - done_here
         if left <= 0:
             value = start
@@ -355,9 +369,14 @@ def solve_to_file(
             if progress is not None:
                 progress(rec)
 
-        result = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=left,
-                          settings=spec.settings(), initial=start, level=level,
-                          first_iteration=len(history) + 1, callback=checkpoint)  # fmt: skip
+        if spec.solver == "exact":
+            result = solve_exact(problem, grid, settings=spec.settings(), tol=spec.tol, max_iterations=left,
+                                 policy_sweeps=spec.policy_sweeps, initial=start, level=level,
+                                 first_iteration=len(history) + 1, callback=checkpoint)  # fmt: skip
+        else:
+            result = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=left,
+                              settings=spec.settings(), initial=start, level=level,
+                              first_iteration=len(history) + 1, callback=checkpoint)  # fmt: skip
         value = result.value
         if result.status is FTStatus.INTERRUPTED:
             raise KeyboardInterrupt

@@ -451,12 +451,23 @@ def _modified_policy_iteration(
     tol: float,
     max_iterations: int,
     policy_sweeps: int,
+    on_iterate: Callable[[FloatArray], None] | None = None,
 ) -> tuple[FloatArray, Status]:
     """Bellman sweeps, each followed by up to ``policy_sweeps`` sweeps of its frozen policy, until the Bellman
     change is <= tol: ``bellman(v) -> (T v, drift evaluations, policy or None)``, ``policy(v, pol) -> (T_pi v,
-    drift evaluations)``. Returns the last complete iterate and how the iteration ended."""
+    drift evaluations)``. ``on_iterate(v)`` sees the iterate after each outer iteration (and the last one).
+    Returns the last complete iterate and how the iteration ended."""
+    v, status = _iterate(v, bellman, policy, record, tol, max_iterations, policy_sweeps, on_iterate)
+    if on_iterate is not None and status is not Status.NOT_FINITE:
+        on_iterate(v)
+    return v, status
+
+
+def _iterate(v, bellman, policy, record, tol, max_iterations, policy_sweeps, on_iterate):
     try:
-        for _ in range(max_iterations):
+        for outer in range(max_iterations):
+            if outer and on_iterate is not None:
+                on_iterate(v)
             t0 = time.perf_counter()
             new, ev, pol = bellman(v)
             rec = record("bellman", new, v, t0, ev)
@@ -752,6 +763,7 @@ def solve_sl_policy_iteration(
     incumbent: bool = True,
     callback: Callable[[IterationRecord], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    on_iterate: Callable[[FloatArray], None] | None = None,
 ) -> Result:
     """Modified policy iteration of the semi-Lagrangian scheme on every node of the grid (FT-DP's operators).
 
@@ -791,6 +803,9 @@ def solve_sl_policy_iteration(
         Offer each node's last greedy control to the search (it wins ties).
     callback, progress
         As in :func:`solve_value_iteration`.
+    on_iterate : callable, optional
+        ``on_iterate(w)`` with the flat stored array after each outer iteration (a Bellman sweep and its
+        fixed-policy sweeps) and at the end: the place for a checkpoint.
 
     Returns
     -------
@@ -817,7 +832,7 @@ def solve_sl_policy_iteration(
         return new, ev, controls
 
     w, status = _modified_policy_iteration(w, bellman, lambda w, pol: _sl_policy_sweep(sg, w, pol), record, tol,
-                                           max_iterations, policy_sweeps)  # fmt: skip
+                                           max_iterations, policy_sweeps, on_iterate)  # fmt: skip
     values = w if transform is None else transform.inverse(w)
     memory = MemoryUse(values_bytes=w.nbytes + controls.nbytes + (0 if transform is None else values.nbytes),
                        geometry_bytes=sg.points.nbytes, drift_cache_bytes=0, policy_bytes=0,
