@@ -178,11 +178,24 @@ def _cmd_solve(args: argparse.Namespace) -> None:
     if sys.stderr.isatty() and not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(spec.levels) * spec.iterations_per_level, unit="it", desc="FT-DP", file=sys.stderr)
+        exact = spec.solver == "exact"  # its bar counts Bellman sweeps, moved along inside each (minutes long)
+        bar = tqdm(total=len(spec.levels) * spec.iterations_per_level, unit="sweep" if exact else "it",
+                   desc="exact DP" if exact else "FT-DP", file=sys.stderr,
+                   bar_format="{l_bar}{bar}| {n:.2f}/{total} [{elapsed}<{remaining}{postfix}]" if exact else None)
+    bellman_done = [0]
+
+    def sweep_progress(done: int, total: int) -> None:
+        if bar is not None:
+            bar.n = bellman_done[0] + done / total
+            bar.refresh()
 
     def progress(rec) -> None:
+        bellman_done[0] += rec.kind == "bellman"
         if bar is not None:
-            bar.update(1)
+            if spec.solver == "exact":
+                bar.n = bellman_done[0]
+            else:
+                bar.update(1)
             bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}",
                             holdout=f"{rec.holdout_residual:.1e}", rank=max(rec.ranks))  # fmt: skip
         else:
@@ -193,7 +206,7 @@ def _cmd_solve(args: argparse.Namespace) -> None:
             )
 
     try:
-        vf = solve_to_file(problem, out, spec, progress=progress)
+        vf = solve_to_file(problem, out, spec, progress=progress, sweep_progress=sweep_progress)
     finally:
         if bar is not None:
             bar.close()

@@ -188,7 +188,8 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
     - ``"landing"`` (planner.md sec. 7, "resolution where it matters"): ``round(n * LANDING_GRID_SHARE[k])``
       nodes in dimension k, among them the safe-landing limits (v_z = 0 and its limit, v_x = 0 and +-its limit,
       theta = +-its limit, q = 0 and +-its limit, the nominal rotor speed), the rest filling the widest gaps
-      (:func:`nodes_with_breakpoints`). At n = 13 it is planner.md sec. 7's 573,300-node grid shape.
+      (:func:`nodes_with_breakpoints`), and never fewer nodes than those. At n = 13 it is planner.md sec. 7's
+      573,300-node grid shape.
 
     Examples
     --------
@@ -208,8 +209,9 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
     if kind == "landing":
         scale = problem.normalize(np.ones(6))
         for k, pts in _landing_breakpoints(problem).items():
-            nodes[k] = nodes_with_breakpoints(problem.lower[k], problem.upper[k], np.asarray(pts) * scale[k],
-                                              max(2, round(n * LANDING_GRID_SHARE[k])))  # fmt: skip
+            lo, hi, inside = problem.lower[k], problem.upper[k], [b * scale[k] for b in pts]
+            held = 2 + sum(lo < b < hi for b in inside)  # a coarse level holds at least the ends and breakpoints
+            nodes[k] = nodes_with_breakpoints(lo, hi, inside, max(held, round(n * LANDING_GRID_SHARE[k])))
     nodes[0] = problem.lower[0] * (1.0 - s) ** z_power  # the ground (z = 0) is the upper end
     nodes[0][-1] = 0.0
     return Grid(nodes=nodes)
@@ -330,6 +332,7 @@ def solve_to_file(
     spec: SolveSpec = SolveSpec(),  # noqa: B008 (frozen)
     *,
     progress: Callable[[FTIteration], None] | None = None,
+    sweep_progress: Callable[[int, int], None] | None = None,
 ) -> ValueFile:
     """Multilevel solve (``spec.solver``: FT-DP or the exact full-grid iteration) written to ``path``, with a
     checkpoint after every iteration (the exact solver's: after every outer iteration).
@@ -338,6 +341,7 @@ def solve_to_file(
     for the same problem and spec, the solve resumes from it (an interruption loses at most the iteration
     in progress; the policy cache is rebuilt on resume). On completion the final file is written atomically
     and the checkpoint removed. Ctrl-C leaves the checkpoint and re-raises KeyboardInterrupt.
+    ``sweep_progress(done_nodes, total_nodes)`` follows the exact solver's Bellman sweeps (FT-DP: unused).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -372,7 +376,8 @@ def solve_to_file(
         if spec.solver == "exact":
             result = solve_exact(problem, grid, settings=spec.settings(), tol=spec.tol, max_iterations=left,
                                  policy_sweeps=spec.policy_sweeps, initial=start, level=level,
-                                 first_iteration=len(history) + 1, callback=checkpoint)  # fmt: skip
+                                 first_iteration=len(history) + 1, callback=checkpoint,
+                                 sweep_progress=sweep_progress)  # fmt: skip
         else:
             result = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=left,
                               settings=spec.settings(), initial=start, level=level,

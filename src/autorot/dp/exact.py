@@ -55,6 +55,7 @@ def solve_exact(
     level: int = 0,
     first_iteration: int = 1,
     callback: Callable[[FTIteration, FunctionTrain], None] | None = None,
+    sweep_progress: Callable[[int, int], None] | None = None,
 ) -> FTResult:
     """Full-grid semi-Lagrangian modified policy iteration, compressed to ``settings.r_max`` at the end.
 
@@ -75,6 +76,8 @@ def solve_exact(
     callback : callable, optional
         ``callback(record, iterate)`` once per sweep, after the outer iteration it belongs to has finished,
         with the exact iterate of that outer iteration as a full-rank train.
+    sweep_progress : callable, optional
+        ``sweep_progress(done_nodes, total_nodes)`` after each chunk of a Bellman sweep (minutes long).
 
     Returns
     -------
@@ -119,7 +122,8 @@ def solve_exact(
 
     res = solve_sl_policy_iteration(problem, grid, settings.scheme, search=settings.search, transform=transform,
                                     tol=tol, max_iterations=max_iterations, policy_sweeps=policy_sweeps,
-                                    initial=start, callback=pending.append, on_iterate=on_iterate)  # fmt: skip
+                                    initial=start, callback=pending.append, on_iterate=on_iterate,
+                                    progress=sweep_progress)  # fmt: skip
     value = FunctionTrain.from_full(grid, np.asarray(res.stored).reshape(grid.shape), r_max=settings.r_max)
     return FTResult(status=_STATUS[res.status], value=value, history=tuple(history),
                     problem_digest=getattr(problem, "digest", None), wall_time_s=time.perf_counter() - t_start)
