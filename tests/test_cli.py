@@ -91,17 +91,23 @@ def test_sim_bad_speed_is_one_line(capsys):
     assert code == 2 and out == "" and "[0, 60]" in err and err.count("\n") == 1
 
 
-def test_solve_json_keys(capsys, tmp_path):
+@pytest.mark.parametrize("solver, sweeps", [("ft", 2), ("exact", 2)])
+def test_solve_json_keys(capsys, tmp_path, solver, sweeps):
     out = tmp_path / "v.npz"
-    code, stdout, err = run(capsys, "solve", "--levels", "4", "--max-rank", "2", "--iterations", "2", "--out",
-                            str(out), "--json")  # fmt: skip
+    # ft: 2 sweeps; exact: 1 Bellman sweep and its 1 fixed-policy sweep (a landing grid of 4 heights)
+    code, stdout, err = run(capsys, "solve", "--solver", solver, "--levels", "4", "--max-rank", "2", "--iterations",
+                            "2" if solver == "ft" else "1", "--policy-sweeps", "1", "--out", str(out),
+                            "--json")  # fmt: skip
     assert code == 0, err
     r = json.loads(stdout)
     for key in ("path", "levels", "iterations", "residuals", "ranks", "solve_time_s", "bellman_evaluations",
                 "storage_bytes"):  # fmt: skip
         assert key in r
-    assert r["levels"] == [4] and r["iterations"] == 2 and out.is_file() and max(r["ranks"]) <= 2
+    assert r["levels"] == [4] and r["iterations"] == sweeps and out.is_file() and max(r["ranks"]) <= 2
     assert "iteration 1" in err  # progress on stderr when not a terminal
+    from autorot.io import load_value
+
+    assert load_value(out).spec.solver == solver
 
 
 def test_solve_bad_levels(capsys):

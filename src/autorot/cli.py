@@ -167,12 +167,10 @@ def _problem(vehicle: str):
 
 
 def _cmd_solve(args: argparse.Namespace) -> None:
-    from .io import SolveSpec, default_cache_dir, solve_to_file
+    from .io import default_cache_dir, solve_to_file
 
     problem = _problem(args.vehicle)
-    spec = SolveSpec(levels=args.levels, r_max=args.max_rank, tol=args.tol, iterations_per_level=args.iterations,
-                     scheme=args.scheme, dt=args.dt, estimator=args.estimator, grid=args.grid,
-                     solver=args.solver, policy_sweeps=args.policy_sweeps)  # fmt: skip
+    spec = _solve_spec(args)
     out = args.out or str(default_cache_dir() / f"value-{problem.digest[:16]}.npz")
     bar = None
     if sys.stderr.isatty() and not args.no_progress:
@@ -239,52 +237,68 @@ def _cmd_solve(args: argparse.Namespace) -> None:
     _emit(r, args.json, human)
 
 
-def _default_spec():
-    from .io import SolveSpec
+def _solver_specs():
+    """The defaults of ``autorot solve`` per solver: FT-DP's (SolveSpec()) and the exact solver's (the
+    packaged value function's recipe, io.EXACT_SPEC)."""
+    from .io import EXACT_SPEC, SolveSpec
 
-    return SolveSpec()
+    return {"ft": SolveSpec(), "exact": EXACT_SPEC}
+
+
+# options of `autorot solve` whose default depends on --solver (argparse default None, filled in _solve_spec)
+_PER_SOLVER = ("levels", "r_max", "iterations_per_level", "tol", "policy_sweeps", "grid")
+
+
+def _solve_spec(args: argparse.Namespace):
+    from dataclasses import replace
+
+    base = _solver_specs()[args.solver]
+    given = {k: getattr(args, k) for k in _PER_SOLVER if getattr(args, k) is not None}
+    return replace(base, scheme=args.scheme, dt=args.dt, estimator=args.estimator, **given)
 
 
 def _add_solve(sub) -> None:
-    p = sub.add_parser("solve", help="compute the value function by FT dynamic programming",
-                       description="Solve the autorotation problem by functional tensor-train dynamic "
-                                   "programming (one-way multigrid, modified policy iteration). Writes the "
-                                   "value function atomically, with a checkpoint every iteration: run the same "
-                                   "command again to resume an interrupted solve.")  # fmt: skip
+    p = sub.add_parser("solve", help="compute the value function (exact DP on the landing grid, or FT-DP)",
+                       description="Solve the autorotation problem by dynamic programming: the exact full-grid "
+                                   "iteration on the landing grid, compressed to a function train (the default, "
+                                   "the packaged value function's recipe), or functional tensor-train DP "
+                                   "(--solver ft: one-way multigrid, modified policy iteration). Writes the value "
+                                   "function atomically, with a checkpoint every iteration: run the same command "
+                                   "again to resume an interrupted solve.")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
-    d = _default_spec()
-    p.add_argument(
-        "--levels",
-        type=_levels,
-        default=d.levels,
-        help=f"nodes per dimension per level (default {','.join(map(str, d.levels))}; the paper: 20,40)",
-    )
-    p.add_argument("--max-rank", type=int, default=d.r_max, help=f"rank cap r_max (default {d.r_max}; the paper: 15)")
-    p.add_argument(
-        "--iterations",
-        type=int,
-        default=d.iterations_per_level,
-        help=f"iterations per level (default {d.iterations_per_level})",
-    )
-    p.add_argument("--tol", type=_finite_float, default=d.tol, help=f"relative-change tolerance (default {d.tol:g})")
+    specs = _solver_specs()
+    d, f = specs["exact"], specs["ft"]
+
+    def both(name: str, show=str) -> str:
+        return f"default {show(getattr(d, name))} (exact), {show(getattr(f, name))} (ft)"
+
+    levels = lambda v: ",".join(map(str, v))  # noqa: E731
+    p.add_argument("--solver", choices=["exact", "ft"], default="exact",
+                   help="exact: full-grid iteration, compressed to the rank cap at the end (grids up to ~10^6 "
+                        "nodes; --iterations counts Bellman sweeps); ft: FT-DP, the paper's method (default exact)")
+    p.add_argument("--levels", type=_levels, dest="levels", default=None,
+                   help=f"nodes per dimension (landing grid: heights) per level ({both('levels', levels)}; the "
+                        "paper: 20,40)")  # fmt: skip
+    p.add_argument("--max-rank", type=int, dest="r_max", default=None, metavar="R",
+                   help=f"rank cap r_max ({both('r_max')}; the paper: 15)")
+    p.add_argument("--iterations", type=int, dest="iterations_per_level", default=None, metavar="N",
+                   help=f"iterations per level ({both('iterations_per_level')})")
+    p.add_argument("--tol", type=_finite_float, default=None, help=f"relative-change tolerance ({both('tol')})")
     p.add_argument(
         "--scheme",
         choices=["semi_lagrangian", "mca"],
-        default=d.scheme,
-        help=f"discretisation of the dynamics (default {d.scheme}; the paper's is mca)",
+        default=f.scheme,
+        help=f"discretisation of the dynamics (default {f.scheme}; the paper's is mca)",
     )
-    p.add_argument("--dt", type=_finite_float, default=d.dt, help=f"semi-Lagrangian step, s (default {d.dt:g})")
-    p.add_argument("--estimator", choices=["single", "double"], default=d.estimator,
-                   help=f"Bellman minimum on one train or chosen on one and priced on a second (double, twice "
-                        f"the work; less biased low) (default {d.estimator})")  # fmt: skip
-    p.add_argument("--grid", choices=["uniform", "landing"], default=d.grid,
+    p.add_argument("--dt", type=_finite_float, default=f.dt, help=f"semi-Lagrangian step, s (default {f.dt:g})")
+    p.add_argument("--estimator", choices=["single", "double"], default=f.estimator,
+                   help=f"FT-DP: Bellman minimum on one train or chosen on one and priced on a second (double, "
+                        f"twice the work; less biased low) (default {f.estimator})")  # fmt: skip
+    p.add_argument("--grid", choices=["uniform", "landing"], default=None,
                    help=f"nodes of each level: LEVELS per dimension, or LEVELS heights and fewer nodes elsewhere, "
-                        f"among them the safe-landing limits (13 -> 13x10x10x9x7x7) (default {d.grid})")  # fmt: skip
-    p.add_argument("--solver", choices=["ft", "exact"], default=d.solver,
-                   help="FT-DP, or the exact full-grid iteration compressed to the rank cap at the end (for grids "
-                        f"of up to ~10^6 nodes; ITERATIONS then counts Bellman sweeps) (default {d.solver})")
-    p.add_argument("--policy-sweeps", type=int, default=d.policy_sweeps,
-                   help=f"fixed-policy sweeps after each Bellman sweep (default {d.policy_sweeps})")
+                        f"among them the safe-landing limits (13 -> 13x10x10x9x7x7) ({both('grid')})")  # fmt: skip
+    p.add_argument("--policy-sweeps", type=int, default=None, metavar="N",
+                   help=f"fixed-policy sweeps after each Bellman sweep ({both('policy_sweeps')})")
     p.add_argument("--out", help="value-function file (default: the user cache directory)")
     p.add_argument("--plot", help="write the convergence history as the paper's Fig. 3 (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -27,6 +27,7 @@ from .ft import FunctionTrain, Grid
 from .planning.policy import ValuePolicy
 
 __all__ = [
+    "EXACT_SPEC",
     "VALUE_FORMAT",
     "SolveSpec",
     "ValueFile",
@@ -152,6 +153,15 @@ class SolveSpec:
         return FTSettings(r_max=self.r_max, policy_sweeps=self.policy_sweeps, scheme=self.semi_lagrangian(),
                           transform=self.value_transform(), incremental=self.incremental,
                           estimator=self.estimator)  # fmt: skip
+
+
+# The recipe of the packaged value function and of `autorot solve`'s defaults (README, "FT dynamic programming",
+# session 5): the exact full-grid iteration on the landing grid at N = 13 (573,300 nodes; 6-8 Bellman sweeps of
+# ~3 min, each followed by up to 20 fixed-policy sweeps of ~2 s), compressed once by TT-SVD to rank 120: the
+# measured rank at which the compressed value plans like the exact one (r 20 / 40 / 80 / 120: 0 / 3 / 4 / 7 of
+# the 8 paper starts safe, against the exact value's 6-7). SolveSpec()'s own defaults stay FT-DP's.
+EXACT_SPEC = SolveSpec(solver="exact", grid="landing", levels=(13,), r_max=120, tol=1e-3, iterations_per_level=12,
+                       policy_sweeps=20)  # fmt: skip
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -303,7 +313,7 @@ def default_value(
     package (``autorot solve`` output, checked against the problem's digest), or a fresh solve into the cache.
 
     ``progress`` receives one-line messages (what is used, why a file is not, each solve iteration); ``spec``
-    is the solve's (default :class:`SolveSpec`, the packaged file's).
+    is the solve's (default :data:`EXACT_SPEC`, the packaged file's).
     """
     say = progress or (lambda _msg: None)
     cached = default_cache_dir() / f"value-{problem.digest[:16]}.npz"
@@ -314,7 +324,7 @@ def default_value(
             return load_value(packaged, problem)
         except ValueFileError as e:
             say(f"autorot: the packaged value function does not fit this problem ({e}); solving a new one")
-    spec = spec or SolveSpec()
+    spec = spec or EXACT_SPEC
     say(f"autorot: no value function for this problem yet; solving it once (levels "
         f"{','.join(map(str, spec.levels))}, rank <= {spec.r_max}) into {cached}")  # fmt: skip
     return solve_to_file(problem, cached, spec, progress=lambda rec: say(

@@ -37,7 +37,7 @@ def test_paper_set_and_default_changes():
     diff = {f.name for f in dataclasses.fields(Problem) if getattr(P, f.name) != getattr(paper, f.name)}
     assert diff == {"stage_weights", "landing_penalty", "unsafe_landing_cost", "face_cost", "discount", "faces",
                     "theta_range"}  # fmt: skip
-    assert (P.landing_penalty, P.unsafe_landing_cost, P.discount) == ("exceedance", 1000.0, 0.01)
+    assert (P.landing_penalty, P.unsafe_landing_cost, P.discount) == ("exceedance", 3000.0, 0.01)
     assert (P.faces, P.face_cost, P.face_layer, P.hard_faces) == ("soft", 2000.0, 0.10, ((5, -1),))
     np.testing.assert_allclose(P.stage_weights, 0.05 * np.array(paper.stage_weights), rtol=1e-15)
     assert Problem.paper(discount=0.0).discount == 0.0

@@ -16,7 +16,7 @@ Examples
 >>> import numpy as np
 >>> p = Problem()
 >>> p.discount, p.landing_penalty, p.unsafe_landing_cost, p.faces, p.face_cost
-(0.01, 'exceedance', 1000.0, 'soft', 2000.0)
+(0.01, 'exceedance', 3000.0, 'soft', 2000.0)
 >>> x = np.array([[0.0, 1.0, 1.5, np.radians(5.0), 0.0, p.model.vehicle.rotor_speed_nominal]])  # on the ground
 >>> bool(p.is_safe_landing(x)[0]), float(p.terminal_cost(p.normalize(x))[0])
 (True, 0.0)
@@ -227,9 +227,13 @@ class Problem:
     - A landing cost that dominates the flight: with the paper's weights an unsafe 10 m/s touchdown costs
       psi ~ 6 while flight costs ~1300 per second at 20 m/s (W2 x2^2 alone ~1100 /s), so crashing early is the
       optimum. The stage weights are the paper's times 0.05 (``TUNED_STAGE_WEIGHTS``: ~60 /s in the descent,
-      the same shape) and psi is the continuous ``"exceedance"`` form with 1000 per limit exceeded: a 0.5 m/s
-      excess in v_z costs as much as 4 s of flight. The step form with 3000 (the §7 study's) made a crash cost
-      2-3 s of flight and left the value function a jump at the safe set.
+      the same shape) and psi is the continuous ``"exceedance"`` form with 3000 per limit exceeded: a 0.5 m/s
+      excess in v_z costs as much as 12 s of flight. The step form with 3000 (the §7 study's) made a crash cost
+      2-3 s of flight and left the value function a jump at the safe set. 3000 rather than 1000 (session 5,
+      the exact solver, README): with 1000 the exact value's plans (on a hand-made grid of the landing
+      grid's shape) touched down at
+      v_z 0.9-1.3, v_x 1.6-2.5 m/s but pitched 12.0-14.1 deg (0 of 8 safe: a 4 deg excess cost only 333); with
+      3000, 6 of 8 land safely (theta 10.9-12.0 deg).
     - ``theta_range = +-45 deg`` (planner.md §1: +-30) with ``face_layer = 0.10``: the optimal flare pitches to 30 deg
       (planner.md §8); inside a +-30 deg box the soft layer (15 % of the width) charged it from 21 deg on, and the
       flares stopped at 10-15 deg (every case touched down at v_x 6-11 m/s); with +-45 deg they reach 18-27 deg
@@ -249,7 +253,7 @@ class Problem:
     stage_weights: tuple[float, ...] = TUNED_STAGE_WEIGHTS
     terminal_weights: tuple[float, ...] = PAPER_TERMINAL_WEIGHTS
     x2_glide: float = 5.0
-    unsafe_landing_cost: float = 1000.0
+    unsafe_landing_cost: float = 3000.0
     landing_penalty: LandingPenalty = "exceedance"
     landing_aim: tuple[float, ...] = (1.5, 2.5, math.radians(10.0), math.radians(8.0))
     landing_vz_max: float = 2.0
