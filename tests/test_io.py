@@ -159,9 +159,7 @@ def test_value_file_gives_the_policy_of_its_scheme(solved):
 def test_packaged_value_function_fits_the_default_problem():
     # the file shipped in the wheel (made by `autorot solve` with its defaults, EXACT_SPEC) must be the default
     # problem's: otherwise a new user's first `autorot plan` would re-solve; re-make it when Problem() changes
-    from autorot.io import PACKAGED_VALUE
-
-    from autorot.io import EXACT_SPEC
+    from autorot.io import EXACT_SPEC, PACKAGED_VALUE
 
     vf = load_value(PACKAGED_VALUE, Problem())
     assert vf.complete and vf.spec == EXACT_SPEC

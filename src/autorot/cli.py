@@ -197,10 +197,10 @@ def _cmd_solve(args: argparse.Namespace) -> None:
             bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}",
                             holdout=f"{rec.holdout_residual:.1e}", rank=max(rec.ranks))  # fmt: skip
         else:
+            holdout = "" if math.isnan(rec.holdout_residual) else f"holdout residual {rec.holdout_residual:.3e}, "
             sys.stderr.write(
                 f"iteration {rec.iteration} (N = {spec.levels[rec.level]}, {rec.kind}): relative "
-                f"change {rec.rel_residual:.3e}, holdout residual {rec.holdout_residual:.3e}, "
-                f"max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n"
+                f"change {rec.rel_residual:.3e}, {holdout}max rank {max(rec.ranks)}, {rec.wall_time_s:.1f} s\n"
             )
 
     try:

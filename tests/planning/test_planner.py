@@ -80,8 +80,29 @@ def test_plan_cli(capsys, tmp_path, value):
     assert code == 2 and err.count("\n") == 1
 
 
-@pytest.mark.xfail(strict=True, reason="the packaged (single-estimator) value is biased low: at case 1 it predicts "
-                   "0.2 where its plan costs 2874 (README, 'the value is biased low')")  # fmt: skip
+# the paper starts the packaged value lands safely (README, "the first safe landings"); 2 touches down at
+# v_x 3.3 m/s, 4 and 6b reach the rotor-speed floor just above the ground
+PACKAGED_LANDS = ("1", "3", "6a", "6c", "6dof")
+
+
+def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():
+    """Safe touchdowns by eqs 21/28 from the shipped value (the exact DP on the landing grid, rank 120)."""
+    from autorot.io import PACKAGED_VALUE, load_value
+
+    policy = load_value(PACKAGED_VALUE, PROBLEM).policy(PROBLEM)
+    for name in CASES:
+        res = plan(case_state(name, PROBLEM.model.vehicle), PROBLEM, policy)
+        if name in PACKAGED_LANDS:
+            td = res.trajectory.x[-1]
+            assert res.landed_safely, (name, res.touchdown(), res.trajectory.message)
+            assert td[2] <= 2.0 and abs(td[1]) <= 3.0 and abs(np.degrees(td[3])) <= 12.0
+        # the others fail honestly: a touchdown, or the rotor-speed floor (never another face of the box)
+        assert res.landed_safely or res.touchdown() is not None or "OMEGA" in res.trajectory.message, name
+
+
+@pytest.mark.xfail(strict=True, reason="the packaged (exact, landing-grid) value is pessimistic: at case 1 it predicts "
+                   "5084 where its plan costs 1090; interpolating between nodes mixes in unlandable neighbours "
+                   "(README, 'the first safe landings')")  # fmt: skip
 def test_packaged_value_predicts_the_cost_of_its_own_plans():
     """For an exact value function the cost it predicts at a start is the cost of its greedy plan (up to the
     planner's finer step). Asked of the shipped value on the paper's cases: within a factor of 2."""
