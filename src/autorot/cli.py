@@ -194,8 +194,8 @@ def _cmd_solve(args: argparse.Namespace) -> None:
                 bar.n = bellman_done[0]
             else:
                 bar.update(1)
-            bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}",
-                            holdout=f"{rec.holdout_residual:.1e}", rank=max(rec.ranks))  # fmt: skip
+            extra = {} if math.isnan(rec.holdout_residual) else {"holdout": f"{rec.holdout_residual:.1e}"}
+            bar.set_postfix(N=spec.levels[rec.level], rel=f"{rec.rel_residual:.1e}", rank=max(rec.ranks), **extra)
         else:
             holdout = "" if math.isnan(rec.holdout_residual) else f"holdout residual {rec.holdout_residual:.3e}, "
             sys.stderr.write(
