@@ -392,15 +392,17 @@ def _add_plan(sub) -> None:
     p.set_defaults(func=_cmd_plan)
 
 
+def _require_casadi(what: str) -> None:
+    """One UserError line if CasADi (the ``direct`` extra) is missing; found without importing it."""
+    if importlib.util.find_spec("casadi") is None:
+        raise UserError(f"{what} needs CasADi: pip install 'autorot[direct]'")
+
+
 # ------------------------------------------------------------------------------------------------ compare
 def _cmd_compare(args: argparse.Namespace) -> None:
-    try:
-        from .analysis.compare import check_state, compare
-        from .baselines.direct import DirectOptions, DirectSolver, SolverUnavailableError
-    except ModuleNotFoundError as exc:
-        if exc.name != "casadi":
-            raise
-        raise UserError("autorot compare: the direct method needs CasADi: pip install 'autorot[direct]'") from None
+    _require_casadi("autorot compare: the direct method")
+    from .analysis.compare import check_state, compare
+    from .baselines.direct import DirectOptions, DirectSolver, SolverUnavailableError
 
     problem = _problem(args.vehicle)
     if args.intervals < 4:
@@ -479,12 +481,9 @@ def _cmd_track(args: argparse.Namespace) -> None:
     if args.preset != "problem":
         if args.reference != "direct":
             raise UserError(f"autorot track: --preset {args.preset} is for --reference direct")
-        try:
-            from .baselines.direct import DirectOptions, DirectSolver
-        except ModuleNotFoundError as exc:
-            if exc.name != "casadi":
-                raise
-            raise UserError("reference 'direct' needs CasADi: pip install 'autorot[direct]'") from None
+        _require_casadi("reference 'direct'")
+        from .baselines.direct import DirectOptions, DirectSolver
+
         solver = DirectSolver(problem, DirectOptions.for_6dof())
     result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver)
     if args.plot:
@@ -555,8 +554,8 @@ def _cmd_hv(args: argparse.Namespace) -> None:
     problem = _problem(args.vehicle)
     speeds, heights = check_hv_inputs(problem, speeds=args.speeds, heights=args.heights, delay_s=args.delay,
                                       tol_m=args.tol)  # fmt: skip
-    if args.method == "direct" and importlib.util.find_spec("casadi") is None:
-        raise UserError("autorot hv: --method direct needs CasADi: pip install 'autorot[direct]'")
+    if args.method == "direct":
+        _require_casadi("autorot hv: --method direct")
     value = _value_for(problem, args.value) if args.method == "ftdp" else None
     result = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
                         method=args.method, workers=args.workers)  # fmt: skip

@@ -99,10 +99,9 @@ def solve_exact(
     ranks = full_ranks(grid.shape)
     pending: list[IterationRecord] = []
     history: list[FTIteration] = []
-    nodes = math.prod(grid.shape)
+    rms = math.sqrt(grid.size)  # FTIteration's residuals and norms are RMS over the nodes
 
     def as_ft_record(rec: IterationRecord, norm: float) -> FTIteration:
-        rms = math.sqrt(nodes)
         return FTIteration(iteration=first_iteration + len(history), level=level, kind=rec.kind,
                            abs_residual=rec.abs_residual / rms, rel_residual=rec.rel_residual,
                            value_norm=norm / rms, ranks=ranks, node_evaluations=rec.node_evaluations,

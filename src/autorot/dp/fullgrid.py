@@ -463,7 +463,10 @@ def _modified_policy_iteration(
     return v, status
 
 
-def _iterate(v, bellman, policy, record, tol, max_iterations, policy_sweeps, on_iterate):
+def _iterate(v: FloatArray, bellman, policy, record: _Recorder, tol: float, max_iterations: int,
+             policy_sweeps: int, on_iterate: Callable[[FloatArray], None] | None) -> tuple[FloatArray, Status]:
+    """The loop of :func:`_modified_policy_iteration`; ``on_iterate`` sees each finished outer iteration but the
+    last, which the caller hands it on any exit."""
     try:
         for outer in range(max_iterations):
             if outer and on_iterate is not None:
