@@ -2,8 +2,9 @@
 
 Per case, with the value function already loaded: ``plan`` (greedy semi-Lagrangian control every 0.05 s, RK4,
 touchdown location, Hermite smoothing, verdict and cost) with the compiled greedy control
-(:mod:`autorot.planning._fast_policy`) and with the numpy reference path (``ValuePolicy(..., compiled=False)``),
-and, in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``):
+(:mod:`autorot.planning._fast_policy`, its default reader: dense up to 2^24 grid nodes), the same kernel
+reading the train's cores (``reader="train"``), and the numpy reference path (``ValuePolicy(...,
+compiled=False)``), and, in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``):
 the floor the model's right-hand side sets. Reported: the median over the cases of each case's median time, the
 ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
 compiled policy and its first call in this process, from numba's disk cache if present, and the same in a
@@ -94,6 +95,13 @@ def timed(fn, repeats: int) -> tuple[float, object]:
     return statistics.median(times), result
 
 
+def _state_difference(a, b) -> float:
+    """Largest state difference of two plans' trajectories (inf if their lengths differ)."""
+    if a.trajectory.x.shape != b.trajectory.x.shape:
+        return float("inf")
+    return float(np.max(np.abs(a.trajectory.x - b.trajectory.x)))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--value", help="a value file (autorot solve / io.save_value) for the default Problem()")
@@ -125,6 +133,7 @@ def main() -> None:
     fast = ValuePolicy(problem, value, scheme=scheme)  # builds the compiled kernel (numba's disk cache, or compiles)
     fast.normalized(0.5 * (np.asarray(problem.lower) + np.asarray(problem.upper)))
     first_call = time.perf_counter() - t0
+    by_train = ValuePolicy(problem, value, scheme=scheme, reader="train")
     slow = ValuePolicy(problem, value, scheme=scheme, compiled=False)
     cold = None if args.no_cold else cold_compile_s()
 
@@ -134,23 +143,27 @@ def main() -> None:
         x0 = case_state(case, problem.model.vehicle)
         t_fast, res = timed(lambda x0=x0: plan(x0, problem, fast), args.repeats)
         steps = len(res.trajectory.u)
+        t_train, res_train = timed(lambda x0=x0: plan(x0, problem, by_train), args.repeats)
         t_slow, res_slow = timed(lambda x0=x0: plan(x0, problem, slow), args.numpy_repeats)
         t_bare, _ = timed(lambda x0=x0, n=steps: simulate(x0, u_fixed, 0.05, 0.05 * n, problem.model), args.repeats)
         xs = problem.normalize(res.trajectory.x[:-1])
         before = fast.drift_evaluations
         t_policy, _ = timed(lambda xs=xs: fast.normalized(xs), args.repeats)  # the greedy control alone
         drifts_per_step = (fast.drift_evaluations - before) / (args.repeats * steps)
-        same = res.trajectory.x.shape == res_slow.trajectory.x.shape
-        diff = float(np.max(np.abs(res.trajectory.x - res_slow.trajectory.x))) if same else float("inf")
+        diff = _state_difference(res, res_slow)
+        diff_train = _state_difference(res, res_train)
         rows.append({
             "case": case, "steps": steps, "termination": res.trajectory.termination.value,
-            "landed_safely": res.landed_safely, "compiled_ms": 1e3 * t_fast, "numpy_ms": 1e3 * t_slow,
+            "landed_safely": res.landed_safely, "compiled_ms": 1e3 * t_fast, "train_reader_ms": 1e3 * t_train,
+            "numpy_ms": 1e3 * t_slow, "train_reader_over_compiled": t_train / t_fast,
             "bare_rk4_ms": 1e3 * t_bare, "policy_ms": 1e3 * t_policy, "policy_us_per_step": 1e6 * t_policy / steps,
             "compiled_over_bare_rk4": t_fast / t_bare, "numpy_over_compiled": t_slow / t_fast,
             "drift_evaluations_per_step": drifts_per_step, "max_state_difference_numpy_vs_compiled": diff,
+            "max_state_difference_train_reader_vs_compiled": diff_train,
         })  # fmt: skip
         r = rows[-1]
-        sys.stderr.write(f"case {case:3s} {steps:4d} steps  compiled {r['compiled_ms']:8.1f} ms  numpy "
+        sys.stderr.write(f"case {case:3s} {steps:4d} steps  compiled {r['compiled_ms']:8.1f} ms  train reader "
+                         f"{r['train_reader_ms']:8.1f} ms  numpy "
                          f"{r['numpy_ms']:8.1f} ms  bare RK4 {r['bare_rk4_ms']:6.1f} ms  policy "
                          f"{r['policy_us_per_step']:6.0f} us/step  diff {diff:.1e}\n")  # fmt: skip
 
@@ -159,6 +172,9 @@ def main() -> None:
 
     summary = {
         "median_compiled_ms": med("compiled_ms"),
+        "reader": fast._fast.reader,
+        "median_train_reader_ms": med("train_reader_ms"),
+        "train_reader_over_compiled": med("train_reader_over_compiled"),
         "median_numpy_ms": med("numpy_ms"),
         "median_bare_rk4_ms": med("bare_rk4_ms"),
         "median_steps": med("steps"),
@@ -167,7 +183,8 @@ def main() -> None:
         "numpy_over_compiled": med("numpy_over_compiled"),
         "policy_share_of_compiled_plan": statistics.median(r["policy_ms"] / r["compiled_ms"] for r in rows),
         "drift_evaluations_per_step": med("drift_evaluations_per_step"),
-        "same_trajectories": all(r["max_state_difference_numpy_vs_compiled"] <= 1e-9 for r in rows),
+        "same_trajectories": all(max(r["max_state_difference_numpy_vs_compiled"],
+                                     r["max_state_difference_train_reader_vs_compiled"]) <= 1e-9 for r in rows),
         "target_ms": TARGET_MS,
         "meets_target": med("compiled_ms") <= TARGET_MS,
         "first_call_s": first_call,
@@ -181,7 +198,7 @@ def main() -> None:
         print(f"{r['case']:5s} {r['steps']:5d} {r['compiled_ms']:12.2f} {r['numpy_ms']:10.1f} {r['bare_rk4_ms']:12.2f} "
               f"{r['compiled_over_bare_rk4']:7.1f}")  # fmt: skip
     for k, v in summary.items():
-        print(f"{k:34s} {v if isinstance(v, bool) or v is None else f'{v:.4g}'}")
+        print(f"{k:34s} {v if isinstance(v, bool | str) or v is None else f'{v:.4g}'}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out, json.dumps({"meta": meta, "summary": summary, "rows": rows}, indent=2) + "\n")

@@ -72,21 +72,26 @@ CASES = list(itertools.product(("identity", "log"), ("heun", "euler"), ("absorbi
 CASES += [("log", "heun", "clamped", "exceedance")]
 
 
+@pytest.mark.parametrize("reader", ["dense", "train"])
 @pytest.mark.parametrize(("transform", "integrator", "faces", "penalty"), CASES)
-def test_compiled_greedy_control_equals_the_numpy_path(transform, integrator, faces, penalty, rng):
+def test_compiled_greedy_control_equals_the_numpy_path(transform, integrator, faces, penalty, reader, rng):
     problem = Problem(faces=faces, landing_penalty=penalty)
     train = _random_train(problem, seed=len(transform) + 10 * len(integrator) + 100 * len(faces) + len(penalty))
     value = TransformedValue(train, ValueTransform(kind=transform, scale=5.0)) if transform == "log" else train
     scheme = SemiLagrangian(integrator=integrator)
     x = _states(problem, rng)
     q_ref, u_ref, d_ref = sl_bellman(problem, x, value.evaluate, scheme=scheme)
-    q, u, d = CompiledSLPolicy(problem, value, scheme).bellman(x)
+    fast = CompiledSLPolicy(problem, value, scheme, reader=reader)
+    assert fast.reader == reader
+    q, u, d = fast.bellman(x)
     assert d == d_ref
     np.testing.assert_allclose(q, q_ref, rtol=RTOL, atol=0.0)
     ground = x[:, 0] >= 0.0
     assert ground.sum() == 3 and np.all(np.isnan(u[ground])) and np.array_equal(q[ground], q_ref[ground])
     differ = np.flatnonzero(~ground & np.any(u != u_ref, axis=1))
-    assert differ.size <= 2, f"controls differ at {differ.size} of {x.shape[0]} states"
+    # ties to round-off: <= 2 with the train read (same contraction as numpy up to summation order), <= 4
+    # measured with the dense read (another summation order); each must be a numpy minimiser (below)
+    assert differ.size <= 6, f"controls differ at {differ.size} of {x.shape[0]} states"
     if differ.size:  # a tie to round-off: the compiled control is a numpy minimiser too
         q_at = sl_q_values(problem, x[differ], u[differ][:, None, :], value.evaluate, scheme)[:, 0]
         np.testing.assert_allclose(q_at, q_ref[differ], rtol=RTOL, atol=0.0)
@@ -114,6 +119,32 @@ def test_several_starts_a_finer_search_and_a_larger_rank_match_too(rng):
     if differ.size:  # a tie to round-off: the compiled control is a numpy minimiser too
         q_at = sl_q_values(problem, x[differ], u[differ][:, None, :], value.evaluate, scheme)[:, 0]
         np.testing.assert_allclose(q_at, q_ref[differ], rtol=RTOL, atol=0.0)
+
+
+def test_the_dense_reader_is_the_trains_multilinear_function_at_random_points(rng):
+    # independent of the policy: the kernel's dense read against FunctionTrain.evaluate, in and beyond the box
+    problem = Problem()
+    train = _random_train(problem, seed=11, rank=4, n=6)
+    values, strides, _ = _fast_policy._dense_arrays(train)
+    nodes = np.concatenate(train.grid.nodes)
+    starts = np.cumsum([0] + [len(a) for a in train.grid.nodes]).astype(np.int64)
+    lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
+    pts = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), (500, 6))  # some clamped
+    pts[:20] = np.stack([rng.choice(a, 20) for a in train.grid.nodes], axis=1)  # on nodes
+    scratch = np.empty((2, 6))
+    got = np.array([_fast_policy._dense_value(p, nodes, starts, values, strides, scratch[0], scratch[1]) for p in pts])
+    np.testing.assert_allclose(got, train.evaluate(pts), rtol=1e-12, atol=0.0)
+
+
+def test_reader_choice_and_its_errors():
+    problem = Problem()
+    train = _random_train(problem, seed=2)
+    assert CompiledSLPolicy(problem, train, SemiLagrangian()).reader == "dense"  # 5^6 nodes <= DENSE_MAX_NODES
+    assert _fast_policy._chosen_reader("auto", _fast_policy.DENSE_MAX_NODES + 1) == "train"
+    with pytest.raises(ValueError, match="reader = 'tree': expected one of auto, dense, train"):
+        CompiledSLPolicy(problem, train, SemiLagrangian(), reader="tree")
+    with pytest.raises(ValueError, match="more than DENSE_MAX_NODES"):
+        _fast_policy._chosen_reader("dense", _fast_policy.DENSE_MAX_NODES + 1)
 
 
 def test_planned_trajectory_with_the_compiled_policy_equals_the_numpy_one():

@@ -52,7 +52,7 @@ from ..model.longitudinal import (
     state_scale,
 )
 
-__all__ = ["COMPILED_SOURCES", "CompiledSLPolicy", "compiled_policy_supported"]
+__all__ = ["COMPILED_SOURCES", "DENSE_MAX_NODES", "READERS", "CompiledSLPolicy", "compiled_policy_supported"]
 
 FloatArray = NDArray[np.float64]
 
@@ -75,8 +75,16 @@ _N_FLOAT = 56
 _I_EXCEEDANCE, _I_FACES, _I_HEUN, _I_LOG, _I_COARSE, _I_ZOOMS, _I_STARTS = 0, 1, 2, 3, 4, 5, 6
 _I_FACE_DIM, _I_FACE_SIDE = 7, 8  # the absorbing face (semilag.absorbing_face); side 0: none
 _I_EXITS = 9  # 12 flags, 2 k + (0: upper, 1: lower face of dimension k): the exits (mca.exit_faces)
-_N_INT = 21
+_I_DENSE = 21  # 1: the value's arrays are a dense tensor of node values (see CompiledSLPolicy), 0: a train
+_N_INT = 22
 _FACES_CODE = {"absorbing": 0, "clamped": 1, "soft": 2}
+
+# how the kernel reads the value: "dense" interpolates the train's full tensor of node values (the same
+# multilinear function as the hat-basis train, ~64 reads instead of sum_k r_{k-1} r_k multiply-adds: at the
+# packaged value's ranks ~100x fewer operations per read), "train" contracts the cores, "auto" is dense up to
+# DENSE_MAX_NODES nodes (8 bytes each: 134 MB; the packaged value's 573,300 nodes take 4.6 MB)
+READERS = ("auto", "dense", "train")
+DENSE_MAX_NODES = 2**24
 
 # status bits returned by the kernel (the numpy path raises at the same conditions)
 _BAD_INFLOW, _BAD_POINT = 1, 2
@@ -111,6 +119,10 @@ class CompiledSLPolicy:
         The value function (a transformed train is read through its transform's inverse).
     scheme : SemiLagrangian
     search : ControlSearch
+    reader : {"auto", "dense", "train"}
+        How the value is read at the end of each candidate step (see :data:`READERS`): the two readers give the
+        same function to round-off (tests/planning/test_fast_policy.py); "auto" is dense when the grid has at
+        most :data:`DENSE_MAX_NODES` nodes. The chosen one is :attr:`reader`.
 
     Examples
     --------
@@ -134,7 +146,10 @@ class CompiledSLPolicy:
         value: FunctionTrain | TransformedValue,
         scheme: SemiLagrangian,
         search: ControlSearch = ControlSearch(),  # noqa: B008 (frozen)
+        reader: str = "auto",
     ) -> None:
+        if reader not in READERS:
+            raise ValueError(f"reader = {reader!r}: expected one of {', '.join(READERS)}")
         if not compiled_policy_supported(problem, value, search):
             raise TypeError("CompiledSLPolicy needs a Problem, a 6-D FunctionTrain (or TransformedValue) and a "
                             "ControlSearch")  # fmt: skip
@@ -144,15 +159,12 @@ class CompiledSLPolicy:
         train = value.train if isinstance(value, TransformedValue) else value
         self.problem, self.scheme, self.search = problem, scheme, search
         self._p = np.ascontiguousarray(problem.model.vector, dtype=np.float64)
-        self._fpar, self._ipar = _parameters(problem, scheme, search, transform)
         grid = train.grid
         self._nodes = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float) for a in grid.nodes]))
         self._node_start = np.cumsum([0] + [len(a) for a in grid.nodes]).astype(np.int64)
-        # cores with the node axis first, (N_k, r_{k-1}, r_k), as FunctionTrain.evaluate gathers them
-        flat = [np.ascontiguousarray(np.moveaxis(np.asarray(c, dtype=float), 1, 0)).reshape(-1) for c in train.cores]
-        self._cores = np.ascontiguousarray(np.concatenate(flat))
-        self._core_start = np.cumsum([0] + [f.size for f in flat]).astype(np.int64)
-        self._ranks = np.array([1] + [c.shape[2] for c in train.cores], dtype=np.int64)
+        self.reader = _chosen_reader(reader, grid.size)
+        self._fpar, self._ipar = _parameters(problem, scheme, search, transform, dense=self.reader == "dense")
+        self._cores, self._core_start, self._ranks = (_dense_arrays if self.reader == "dense" else _train_arrays)(train)
         lo = np.asarray(problem.control_lower, dtype=float)
         hi = np.asarray(problem.control_upper, dtype=float)
         self._coarse = np.ascontiguousarray(search.coarse_controls(lo, hi))
@@ -183,7 +195,32 @@ class CompiledSLPolicy:
         return self.bellman(xn)[1]
 
 
-def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch, transform) -> tuple:
+def _chosen_reader(reader: str, nodes: int) -> str:
+    """``"auto"``: dense up to :data:`DENSE_MAX_NODES` grid nodes, else the train."""
+    if reader == "auto":
+        return "dense" if nodes <= DENSE_MAX_NODES else "train"
+    if reader == "dense" and nodes > DENSE_MAX_NODES:
+        raise ValueError(f"reader = 'dense': the grid has {nodes} nodes, more than DENSE_MAX_NODES = {DENSE_MAX_NODES}")
+    return reader
+
+
+def _train_arrays(train: FunctionTrain) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
+    """(cores, core offsets, ranks): the cores with the node axis first, (N_k, r_{k-1}, r_k), concatenated."""
+    flat = [np.ascontiguousarray(np.moveaxis(np.asarray(c, dtype=float), 1, 0)).reshape(-1) for c in train.cores]
+    offsets = np.cumsum([0] + [f.size for f in flat]).astype(np.int64)
+    ranks = np.array([1] + [c.shape[2] for c in train.cores], dtype=np.int64)
+    return np.ascontiguousarray(np.concatenate(flat)), offsets, ranks
+
+
+def _dense_arrays(train: FunctionTrain) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
+    """(node values in C order, strides in elements, unit ranks): the train's full tensor, read multilinearly."""
+    full = np.ascontiguousarray(train.to_full(max_elements=DENSE_MAX_NODES), dtype=float)
+    strides = np.array([s // full.itemsize for s in full.strides], dtype=np.int64)
+    return full.reshape(-1), strides, np.ones(train.ndim + 1, dtype=np.int64)
+
+
+def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch, transform, *, dense: bool
+                ) -> tuple:  # fmt: skip
     f = np.full(_N_FLOAT, np.nan)
     f[_LOWER : _LOWER + 6] = problem.lower
     f[_UPPER : _UPPER + 6] = problem.upper
@@ -221,6 +258,7 @@ def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch,
         i[_I_FACE_DIM], i[_I_FACE_SIDE] = face
     for dim, side in exit_faces(problem):
         i[_I_EXITS + 2 * dim + (0 if side > 0 else 1)] = 1
+    i[_I_DENSE] = dense
     return f, i
 
 
@@ -289,6 +327,45 @@ def _train_value(pt, nodes, node_start, cores, core_start, ranks, q, qn):  # pra
 
 
 @numba.njit(**_JIT)
+def _dense_value(pt, nodes, node_start, values, strides, cell, frac):  # pragma: no cover - compiled
+    """Multilinear interpolation of node values at one point: the same function as the train's hat-basis read.
+
+    Clamp and cell search as :func:`_train_value`; then the 2^d corners of the cell, weighted by the products
+    of (1 - t_k) and t_k. ``cell`` and ``frac`` are scratch of length d.
+    """
+    d = node_start.shape[0] - 1
+    for k in range(d):
+        a0, n = node_start[k], node_start[k + 1] - node_start[k]
+        xk = np.minimum(np.maximum(pt[k], nodes[a0]), nodes[a0 + n - 1])  # Grid.clamp
+        lo, hi = 0, n  # searchsorted(side="right"): the first node > xk
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if nodes[a0 + mid] <= xk:
+                lo = mid + 1
+            else:
+                hi = mid
+        j = min(max(lo - 1, 0), n - 2)
+        t = (xk - nodes[a0 + j]) / (nodes[a0 + j + 1] - nodes[a0 + j])
+        cell[k] = j
+        frac[k] = np.minimum(np.maximum(t, 0.0), 1.0)
+    base = 0
+    for k in range(d):
+        base += int(cell[k]) * strides[k]
+    acc = 0.0
+    for corner in range(1 << d):
+        weight, offset = 1.0, base
+        for k in range(d):
+            if (corner >> k) & 1:
+                weight *= frac[k]
+                offset += strides[k]
+            else:
+                weight *= 1.0 - frac[k]
+        if weight != 0.0:
+            acc += weight * values[offset]
+    return acc
+
+
+@numba.njit(**_JIT)
 def _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores, core_start, ranks, w):  # pragma: no cover
     """``sl_q_values`` for one state and control: step, first crossing, what follows, discounted sum.
 
@@ -352,7 +429,10 @@ def _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores, core_start
         if bad & _BAD_POINT:
             after = np.nan
         else:
-            after = _train_value(xe, nodes, node_start, cores, core_start, ranks, q, qn)
+            if i[_I_DENSE]:
+                after = _dense_value(xe, nodes, node_start, cores, core_start, q, qn)
+            else:
+                after = _train_value(xe, nodes, node_start, cores, core_start, ranks, q, qn)
             if i[_I_LOG]:
                 after = f[_VALUE_SCALE] * np.expm1(after)  # ValueTransform.inverse
     elif event == GROUND:

@@ -32,7 +32,8 @@ class ValuePolicy:
 
     ``scheme`` None: the Markov chain's objective (planner.md sec. 5); a :class:`SemiLagrangian`: that scheme's,
     compiled when ``compiled`` and the problem and value allow it (:func:`compiled_policy_supported`; the
-    first call then compiles, seconds, cached on disk), else the numpy reference path.
+    first call then compiles, seconds, cached on disk), else the numpy reference path. ``reader`` is the
+    compiled kernel's way of reading the value (:class:`~autorot.planning._fast_policy.CompiledSLPolicy`).
     """
 
     def __init__(
@@ -44,6 +45,7 @@ class ValuePolicy:
         max_dt: float = DEFAULT_MAX_DT,
         scheme: SemiLagrangian | None = None,
         compiled: bool = True,
+        reader: str = "auto",
     ) -> None:
         if value.grid.ndim != 6:
             raise ValueError(f"the value function has {value.grid.ndim} dimensions, the problem 6")
@@ -51,7 +53,7 @@ class ValuePolicy:
         self.scheme = scheme
         self._fast = None
         if scheme is not None and compiled and compiled_policy_supported(problem, value, search):
-            self._fast = CompiledSLPolicy(problem, value, scheme, search)
+            self._fast = CompiledSLPolicy(problem, value, scheme, search, reader=reader)
         self._lower = np.asarray(problem.lower, dtype=float)
         self._upper = np.asarray(problem.upper, dtype=float)
         self.drift_evaluations = 0
