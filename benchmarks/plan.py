@@ -2,11 +2,11 @@
 
 Per case, with the value function already loaded: ``plan`` (greedy semi-Lagrangian control every 0.05 s, RK4,
 touchdown location, Hermite smoothing, verdict and cost) with the compiled greedy control
-(:mod:`autorot.planning._fast_policy`, its default reader: dense up to 2^24 grid nodes), the same kernel
-reading the train's cores (``reader="train"``), and the numpy reference path (``ValuePolicy(...,
-compiled=False)``), and, in the same run, a bare RK4 rollout of the same number of steps with fixed controls
-(``model.simulate``): the floor the model's right-hand side sets. Reported: the median over the cases of each
-case's median time, the ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
+(:mod:`autorot.planning._fast_policy`, its default reader: dense up to 2^24 grid nodes), the same kernel reading
+the train's cores (``reader="train"``), and the numpy reference path (``ValuePolicy(..., compiled=False)``), and,
+in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``): the
+floor the model's right-hand side sets. Reported: the median over the cases of each case's median time, the
+ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
 compiled policy and its first call in this process, from numba's disk cache if present, and the same in a
 subprocess with an empty cache).
 
