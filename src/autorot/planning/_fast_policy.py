@@ -296,23 +296,28 @@ def _terminal(x, f, exceedance):  # pragma: no cover - compiled
 
 
 @numba.njit(**_JIT)
+def _cell(xk, nodes, a0, n):  # pragma: no cover - compiled
+    """Cell j and fraction t in [0, 1] of coordinate ``xk`` on the n nodes at ``nodes[a0:]`` (clamped to them)."""
+    xk = np.minimum(np.maximum(xk, nodes[a0]), nodes[a0 + n - 1])  # Grid.clamp
+    lo, hi = 0, n  # searchsorted(side="right"): the first node > xk
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if nodes[a0 + mid] <= xk:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = min(max(lo - 1, 0), n - 2)
+    t = (xk - nodes[a0 + j]) / (nodes[a0 + j + 1] - nodes[a0 + j])
+    return j, np.minimum(np.maximum(t, 0.0), 1.0)
+
+
+@numba.njit(**_JIT)
 def _train_value(pt, nodes, node_start, cores, core_start, ranks, q, qn):  # pragma: no cover - compiled
-    """``FunctionTrain.evaluate`` at one point: clamp, locate the cell (binary search), blend slices, multiply."""
+    """``FunctionTrain.evaluate`` at one point: locate the cells (:func:`_cell`), blend slices, multiply."""
     d = node_start.shape[0] - 1
     q[0] = 1.0
     for k in range(d):
-        a0, n = node_start[k], node_start[k + 1] - node_start[k]
-        xk = np.minimum(np.maximum(pt[k], nodes[a0]), nodes[a0 + n - 1])  # Grid.clamp
-        lo, hi = 0, n  # searchsorted(side="right"): the first node > xk
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if nodes[a0 + mid] <= xk:
-                lo = mid + 1
-            else:
-                hi = mid
-        j = min(max(lo - 1, 0), n - 2)
-        t = (xk - nodes[a0 + j]) / (nodes[a0 + j + 1] - nodes[a0 + j])
-        t = np.minimum(np.maximum(t, 0.0), 1.0)
+        j, t = _cell(pt[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
         r0, r1 = ranks[k], ranks[k + 1]
         c0 = core_start[k] + j * r0 * r1  # slice j; slice j + 1 follows at + r0 r1
         for b in range(r1):
@@ -330,24 +335,13 @@ def _train_value(pt, nodes, node_start, cores, core_start, ranks, q, qn):  # pra
 def _dense_value(pt, nodes, node_start, values, strides, cell, frac):  # pragma: no cover - compiled
     """Multilinear interpolation of node values at one point: the same function as the train's hat-basis read.
 
-    Clamp and cell search as :func:`_train_value`; then the 2^d corners of the cell, weighted by the products
-    of (1 - t_k) and t_k. ``cell`` and ``frac`` are scratch of length d.
+    The cell of each coordinate (:func:`_cell`, as :func:`_train_value`); then the 2^d corners of the cell,
+    weighted by the products of (1 - t_k) and t_k. ``cell`` and ``frac`` are scratch of length d.
     """
     d = node_start.shape[0] - 1
     for k in range(d):
-        a0, n = node_start[k], node_start[k + 1] - node_start[k]
-        xk = np.minimum(np.maximum(pt[k], nodes[a0]), nodes[a0 + n - 1])  # Grid.clamp
-        lo, hi = 0, n  # searchsorted(side="right"): the first node > xk
-        while lo < hi:
-            mid = (lo + hi) // 2
-            if nodes[a0 + mid] <= xk:
-                lo = mid + 1
-            else:
-                hi = mid
-        j = min(max(lo - 1, 0), n - 2)
-        t = (xk - nodes[a0 + j]) / (nodes[a0 + j + 1] - nodes[a0 + j])
-        cell[k] = j
-        frac[k] = np.minimum(np.maximum(t, 0.0), 1.0)
+        j, t = _cell(pt[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
+        cell[k], frac[k] = j, t
     base = 0
     for k in range(d):
         base += int(cell[k]) * strides[k]
