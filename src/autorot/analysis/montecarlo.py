@@ -60,7 +60,8 @@ from ..planning import Trajectory
 from ..planning.policy import ValuePolicy
 from ..sim6dof import FrozenControls, HelicopterModel, Mode, Simulator, State, initial_state, trim_level_flight
 from ..sim6dof.rigid_body import quat_to_dcm
-from ..tracking.tracker import SafeLandingLimits, TrackerError, measure, track
+from ..tracking.replan import three_dof_state
+from ..tracking.tracker import SafeLandingLimits, TrackerError, track
 from ..vehicle import Vehicle, load_vehicle
 
 __all__ = [
@@ -374,21 +375,6 @@ class ScheduledPlanner:
 
     def describe(self) -> dict[str, Any]:
         return {"planner": "scheduled"}
-
-
-def three_dof_state(x: np.ndarray, model: HelicopterModel) -> np.ndarray:
-    """The 3-DOF planning state (z, v_x, v_z, theta, q, Omega; SI) of a 6-DOF state (what the planner is given).
-
-    z is minus the height of the 3-DOF reference point (:func:`autorot.tracking.tracker.measure`), v_x and v_z
-    the earth north and down velocities (the tracker flies the trajectory northwards), theta the Euler pitch,
-    q the body pitch rate, Omega the mean blade speed about the shaft (hub speed less the mean lag rate: the
-    hub alone dips for ~0.1 s after the failure while the blades, which carry the energy, do not).
-    """
-    m = measure(np.asarray(x, dtype=float), model.gear)
-    nb = model.vehicle.n_blades
-    lag_rates = x[int(State.BLADES) + 3 * nb : int(State.BLADES) + 4 * nb]
-    return np.array([-m.track_height, m.v_earth[0], m.v_earth[2], m.euler[1], m.rates[1],
-                     float(x[State.OMEGA]) - float(np.mean(lag_rates))])  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------------ the flight
