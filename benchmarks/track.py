@@ -7,7 +7,8 @@ and report the touchdown against the safe-landing limits (v_z <= 2 m/s, |v_x| <=
 |phi| <= 10 deg, rotor >= 70 %) and the RMS tracking errors (height, earth velocities) before the slow-landing reset.
 
     python benchmarks/track.py                          # direct-method references, cases 1-4 and 6dof
-    python benchmarks/track.py --reference ftdp --value FILE
+    python benchmarks/track.py --reference ftdp [--value FILE]   # FT-DP plans (default: the packaged value)
+    python benchmarks/track.py --preset 6dof --gains my_gains.toml   # DirectOptions.for_6dof(), another gain set
 
 Prints a table and writes benchmarks/results/track.json (``--out`` to write elsewhere). One process, one case at a
 time (about 10-15 s per case: the direct solve, the 6-DOF trim, and ~6 s of flight).
@@ -24,37 +25,50 @@ from pathlib import Path
 
 from autorot.analysis.fly import REFERENCES, plan_and_track
 from autorot.dp import Problem
-from autorot.io import load_value, write_text_atomic
+from autorot.io import default_value, load_value, write_text_atomic
 from autorot.planning.cases import CASES, case_state
 from autorot.sim6dof import HelicopterModel, trim_level_flight
-from autorot.tracking.tracker import PAPER_TOUCHDOWN
+from autorot.tracking.tracker import PAPER_TOUCHDOWN, load_gains
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", choices=REFERENCES, default="direct",
-                    help="reference source (default direct: ftdp needs --value)")  # fmt: skip
-    ap.add_argument("--value", help="value-function file for --reference ftdp")
+                    help="reference source (default direct)")  # fmt: skip
+    ap.add_argument("--value", help="value-function file for --reference ftdp (default: the packaged/cached one)")
     ap.add_argument("--cases", default="1,2,3,4,6dof", help="comma-separated paper cases (default 1,2,3,4,6dof)")
+    ap.add_argument(
+        "--preset",
+        choices=["problem", "6dof"],
+        default="problem",
+        help="direct-method options: problem (default) or 6dof (DirectOptions.for_6dof())",
+    )
+    ap.add_argument("--gains", help="tracker gain file (autorot-tracker-gains/1 TOML; default the packaged set)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "track.json"))
     args = ap.parse_args(argv)
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
     bad = [c for c in cases if c not in CASES]
     if bad:
         ap.error(f"unknown case(s) {bad}: expected from {', '.join(CASES)}")
-    if args.reference == "ftdp" and args.value is None:
-        ap.error("--reference ftdp needs --value FILE (a value function from autorot solve)")
 
+    if args.preset != "problem" and args.reference != "direct":
+        ap.error("--preset is for --reference direct")
     problem = Problem()
     vehicle = problem.model.vehicle
-    value = load_value(args.value, problem).policy(problem) if args.reference == "ftdp" else None
+    gains = load_gains(args.gains) if args.gains else None
+    value = None
+    if args.reference == "ftdp":  # the given value function, or the default one (as autorot track)
+        vf = load_value(args.value, problem) if args.value else default_value(problem)
+        value = vf.policy(problem)
     solver = None
     setup = 0.0
     if args.reference == "direct":
         from autorot.baselines.direct import DirectSolver
 
         t0 = time.perf_counter()
-        solver = DirectSolver(problem)
+        from autorot.baselines.direct import DirectOptions
+
+        solver = DirectSolver(problem, DirectOptions.for_6dof() if args.preset == "6dof" else None)
         setup = time.perf_counter() - t0
     model = HelicopterModel.from_vehicle(vehicle)
     trims: dict[float, object] = {}
@@ -65,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         if speed not in trims:
             trims[speed] = trim_level_flight(model, speed)
         r = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver, model=model,
-                           trim=trims[speed])  # fmt: skip
+                           trim=trims[speed], gains=gains)  # fmt: skip
         d = r.to_dict()
         d["case"] = c
         rows.append(d)
@@ -90,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         "benchmark": "track",
         "reference": args.reference,
         "value_file": args.value,
+        "preset": args.preset,
+        "gains_file": args.gains,
         "direct_setup_time_s": setup,
         "paper_6dof_touchdown": PAPER_TOUCHDOWN,
         "safe_limits": {"vz_mps": 2.0, "vx_mps": 3.0, "theta_deg": 12.0, "phi_deg": 10.0, "rotor_pct": 70.0},

@@ -253,3 +253,13 @@ def test_hv_by_the_direct_method(capsys):
     assert code == 0, err
     r = json.loads(out)
     assert r["verdicts"] == [["safe", "safe"]] and r["low_boundary_m"] == [None] and r["knee_speed_mps"] is None
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (("track", "--case", "6dof", "--replan-rate", "0.5"), "--replan-rate 0.5: must be in [1, 100] Hz"),
+    (("track", "--case", "6dof", "--reference", "direct", "--replan-rate", "10"), "--replan-rate is for --reference ftdp"),
+    (("sweep", "--runs", "2", "--replan-rate", "500"), "--replan-rate 500: must be in [1, 100] Hz"),
+])  # fmt: skip
+def test_replan_rate_errors_are_one_line(capsys, argv, needle):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "" and needle in err and err.count("\n") == 1

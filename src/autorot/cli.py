@@ -246,7 +246,7 @@ def _solver_specs():
 
 
 # options of `autorot solve` whose default depends on --solver (argparse default None, filled in _solve_spec)
-_PER_SOLVER = ("levels", "r_max", "iterations_per_level", "tol", "policy_sweeps", "grid")
+_PER_SOLVER = ("levels", "r_max", "iterations_per_level", "tol", "policy_sweeps", "grid", "z_power")
 
 
 def _solve_spec(args: argparse.Namespace):
@@ -299,6 +299,8 @@ def _add_solve(sub) -> None:
                         f"among them the safe-landing limits (13 -> 13x10x10x9x7x7) ({both('grid')})")  # fmt: skip
     p.add_argument("--policy-sweeps", type=int, default=None, metavar="N",
                    help=f"fixed-policy sweeps after each Bellman sweep ({both('policy_sweeps')})")
+    p.add_argument("--z-power", type=_finite_float, default=None, metavar="P",
+                   help=f"height nodes clustered at the ground, z_k = z_min (1 - k/(N-1))^P ({both('z_power')})")
     p.add_argument("--out", help="value-function file (default: the user cache directory)")
     p.add_argument("--plot", help="write the convergence history as the paper's Fig. 3 (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -485,7 +487,11 @@ def _cmd_track(args: argparse.Namespace) -> None:
         from .baselines.direct import DirectOptions, DirectSolver
 
         solver = DirectSolver(problem, DirectOptions.for_6dof())
-    result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver)
+    _check_replan_rate(args.replan_rate)
+    if args.replan_rate is not None and args.reference != "ftdp":
+        raise UserError("autorot track: --replan-rate is for --reference ftdp (a direct solve takes ~1 s)")
+    result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver,
+                            replan_rate_hz=args.replan_rate)  # fmt: skip
     if args.plot:
         from .plotting import plot_tracking
 
@@ -509,6 +515,11 @@ def _cmd_track(args: argparse.Namespace) -> None:
         lines.append(f"  minimum rotor speed {r['min_rotor_pct']:.1f} %; RMS tracking error: height "
                      f"{e['height_m']:.2f} m, v_x {e['vx_mps']:.2f}, v_y {e['vy_mps']:.2f}, v_z {e['vz_mps']:.2f} "
                      "m/s")  # fmt: skip
+        if "replan" in r:
+            rp = r["replan"]
+            ms = rp["planner_ms_median"]
+            lines.append(f"  replanned at {args.replan_rate:g} Hz: {rp['adopted']} plans adopted, {rp['refused']} "
+                         f"refused" + ("" if ms is None else f"; planner median {ms:.0f} ms"))  # fmt: skip
         return "\n".join(lines)
 
     _emit(r, args.json, human)
@@ -535,6 +546,9 @@ def _add_track(sub) -> None:
                         "as in autorot compare) or 6dof (DirectOptions.for_6dof: blade-loading limit 0.12 and "
                         "touchdown pitch <= 3 deg, for the 6-DOF rotor and tail wheel)")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--replan-rate", type=float, metavar="HZ",
+                   help="--reference ftdp: replan from the current 6-DOF state at this rate while tracking "
+                        "(1-100 Hz; default: fly the first plan open loop)")  # fmt: skip
     p.add_argument("--plot", help="write the paper's Fig. 7 for the flight (PNG)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_track)
@@ -609,13 +623,21 @@ def _add_hv(sub) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ sweep
+def _check_replan_rate(rate: float | None) -> None:
+    from .tracking.replan import MAX_RATE_HZ, MIN_RATE_HZ
+
+    if rate is not None and not (MIN_RATE_HZ <= rate <= MAX_RATE_HZ):
+        raise UserError(f"--replan-rate {rate:g}: must be in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz")
+
+
 def _cmd_sweep(args: argparse.Namespace) -> None:
     from .analysis import montecarlo as mc
 
     config = mc.SweepConfig(runs=args.runs, seed=args.seed, vehicle=args.vehicle)
     if args.workers is not None and args.workers < 0:
         raise UserError(f"--workers {args.workers}: must be >= 0 (0: run in this process)")
-    out = args.out or f"sweep-{config.digest[:12]}.nc"
+    _check_replan_rate(args.replan_rate)
+    out = args.out or f"sweep-{config.digest[:12]}{'' if args.replan_rate is None else '-replan'}.nc"
     if importlib.util.find_spec("xarray") is None:  # before any slow work
         raise UserError("autorot sweep: writing the results needs xarray: pip install 'autorot[dist]'")
     if args.planner == "ftdp":
@@ -623,7 +645,7 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
     else:
         planner = mc.ScheduledPlanner()
-    flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle)
+    flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle, replan_rate_hz=args.replan_rate)
     with mc.sweep_executor(args.scheduler, args.workers) as executor:
         result = mc.run_sweep(config, flight, executor=executor, progress=not args.no_progress)
     path = result.write(out)
@@ -651,8 +673,11 @@ def _add_sweep(sub) -> None:
                    help="ftdp: the FT-DP plan (default); scheduled: the hand-scheduled 3-DOF law "
                         "(a baseline)")  # fmt: skip
     p.add_argument("--value", help="value-function file for --planner ftdp (default: the cached one)")
+    p.add_argument("--replan-rate", type=float, metavar="HZ",
+                   help="replan from the current 6-DOF state at this rate while tracking (1-100 Hz; default: "
+                        "fly the first plan open loop)")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
-    p.add_argument("--out", help="results file (netCDF; default sweep-<config hash>.nc)")
+    p.add_argument("--out", help="results file (netCDF; default sweep-<config hash>[-replan].nc)")
     p.add_argument("--plot", help="write the touchdown scatter against the limits (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")

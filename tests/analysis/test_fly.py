@@ -96,12 +96,26 @@ def test_direct_reference_is_certified_and_flown_to_touchdown(flight):
     assert d["landed_safely"] == SafeLandingLimits().check(td, d["min_rotor_pct"] / 100.0)
 
 
+@pytest.fixture(scope="module")
+def following_flight(model, trim20):
+    """The direct reference flown with the forward-speed envelope off: the packaged gains' envelope
+    (slow_landing.forward_deceleration, session 6) leaves the reference on purpose below ~70 m."""
+    import dataclasses
+
+    from autorot.tracking.tracker import load_gains
+
+    pytest.importorskip("casadi")
+    g = load_gains()
+    gains = dataclasses.replace(g, slow_landing=dataclasses.replace(g.slow_landing, forward_deceleration=0.0))
+    return plan_and_track(CASE_6DOF, PROBLEM, reference="direct", model=model, trim=trim20, gains=gains)
+
+
 @pytest.mark.slow
-def test_direct_reference_is_tracked_closely(flight):
-    rms = flight.to_dict()["rms_tracking_error"]
+def test_direct_reference_is_tracked_closely(following_flight):
+    rms = following_flight.to_dict()["rms_tracking_error"]
     # against the planned path (before the slow-landing reset): height within ~1 m and velocities within ~1.5
     # m/s over a flight whose velocities change by ~18 m/s (v_x) and ~15 m/s (v_z); measured 0.9 m, 1.0, 0.4 and
-    # 1.3 m/s (benchmarks/track.py)
+    # 1.3 m/s with the session-5 gains (benchmarks/track.py); with the packaged envelope on, v_x is 2.0 m/s
     assert rms["height_m"] < 1.5
     assert rms["vx_mps"] < 2.0 and rms["vz_mps"] < 2.0 and rms["vy_mps"] < 1.0
 
@@ -110,3 +124,46 @@ def test_direct_reference_is_tracked_closely(flight):
 @pytest.mark.xfail(strict=True, reason="the 6-DOF touchdown from the direct reference is too hard (v_z 4-8 m/s)")
 def test_direct_reference_lands_safely_on_the_6dof_model(flight):
     assert flight.to_dict()["landed_safely"]
+
+
+# ------------------------------------------------------------------------------------------------ replanning
+@pytest.fixture(scope="module")
+def packaged_policy():
+    from autorot.io import PACKAGED_VALUE, load_value
+
+    return load_value(PACKAGED_VALUE, PROBLEM).policy(PROBLEM)
+
+
+def test_a_replanner_that_adopts_nothing_leaves_the_flight_bit_for_bit(model, trim20, packaged_policy):
+    from autorot.tracking.replan import Replanner
+    from autorot.tracking.tracker import track
+
+    def refuse(x3):
+        raise ValueError("no plan from here")
+
+    traj = plan(CASE_6DOF, PROBLEM, packaged_policy).trajectory
+    open_loop = track(traj, PROBLEM.model.vehicle, model=model, trim=trim20, extra_time_s=0.0)
+    rp = Replanner(refuse, model, rate_hz=10.0)
+    closed = track(traj, PROBLEM.model.vehicle, model=model, trim=trim20, extra_time_s=0.0, replanner=rp)
+    np.testing.assert_array_equal(closed.history.x, open_loop.history.x)
+    assert closed.replan is rp.log and rp.log.adopted_t == [] and rp.log.refused >= 40  # ~5 s of tracking
+    assert "replan" not in open_loop.to_dict() and closed.to_dict()["replan"]["refused"] == rp.log.refused
+
+
+def test_replanning_adopts_landing_plans_at_its_rate_while_tracking(model, trim20, packaged_policy):
+    flight = plan_and_track(CASE_6DOF, PROBLEM, reference="ftdp", value=packaged_policy, model=model, trim=trim20,
+                            replan_rate_hz=10.0)  # fmt: skip
+    log, tracked = flight.tracked.replan, flight.tracked
+    assert log is not None and len(log.adopted_t) >= 5
+    slots = np.asarray(log.adopted_t) / 0.1  # at the controller step on or after each 0.1 s slot
+    assert np.all(slots - np.floor(slots + 1e-6) < 0.011 / 0.1 + 1e-6)
+    reset = tracked.log.reset_time
+    assert reset is None or max(log.adopted_t) < reset  # not in the slow-landing mode
+    assert len(log.planner_s) == len(log.adopted_t) + log.refused
+    d = flight.to_dict()
+    assert set(d) == TRACK_KEYS | {"replan", "reference", "reference_landed_safely", "plan_time_s"}
+
+
+def test_replanning_is_refused_for_the_direct_reference():
+    with pytest.raises(FlyError, match="replanning is for the 'ftdp' reference"):
+        plan_and_track(CASE_6DOF, PROBLEM, reference="direct", replan_rate_hz=10.0)

@@ -72,3 +72,12 @@ def test_refused_plans_keep_the_current_reference_and_are_counted(model, state, 
 def test_rate_outside_its_range_is_one_clear_error(model, rate):
     with pytest.raises(ValueError, match=r"replan rate = .* Hz is outside the allowed range \[1, 100\] Hz"):
         Replanner(RecordingPlanner(), model, rate_hz=rate)
+
+
+def test_no_replanning_below_the_floor_height(model, state):
+    planner = RecordingPlanner()
+    assert Replanner(planner, model, rate_hz=10.0, floor_height=60.0).update(0.1, state) is None  # 55 m up
+    assert planner.calls == []
+    assert Replanner(planner, model, rate_hz=10.0, floor_height=50.0).update(0.1, state) is not None
+    with pytest.raises(ValueError, match=r"replan floor height = -1 m: must be a finite number >= 0"):
+        Replanner(planner, model, rate_hz=10.0, floor_height=-1)

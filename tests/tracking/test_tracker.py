@@ -94,9 +94,10 @@ def _level_measurement(height, *, vz=0.0, theta=-3.2, phi=-1.0):
 
 def test_bumpless_start_holds_the_trim_controls():
     trk = Tracker(gains=load_gains(), u_trim=U_TRIM)
-    m = _level_measurement(50.0)
+    # 100 m: above the heights where the forward-speed envelope caps 20 m/s (sqrt(v_td^2 + 2 a_x h) > 20 m/s)
+    m = _level_measurement(100.0)
     s = trk.initial_state(m)
-    ref = lambda tau: Reference(x=20.0 * tau, z=-50.0, vx=20.0, vz=0.0)  # noqa: E731
+    ref = lambda tau: Reference(x=20.0 * tau, z=-100.0, vx=20.0, vz=0.0)  # noqa: E731
     for _ in range(20):  # the aircraft is exactly on the reference: nothing may move (up to round-off)
         s, u, _log = trk.step(s, ref, m)
     assert np.allclose(u, U_TRIM, atol=1e-9)
@@ -119,7 +120,8 @@ def test_reset_to_slow_landing_at_one_metre_is_latched():
     assert log.v_ref[0] == pytest.approx(20.0)
     # the pitch reference moves toward slow_landing.theta at no more than attitude_rate
     thetas = [theta_before, s.command[0, 0]]
-    for _ in range(200):
+    n = math.ceil(abs(theta_before - g.slow_landing.theta) / (g.slow_landing.attitude_rate * trk.h)) + 20
+    for _ in range(n):
         s, _, log = trk.step(s, ref, _level_measurement(1.5, vz=2.0, theta=8.0))  # higher again: still latched
         assert log.mode is TrackerMode.SLOW_LANDING
         thetas.append(s.command[0, 0])
@@ -140,10 +142,10 @@ def test_pitch_limit_shrinks_near_the_ground():
 
 def test_forward_speed_envelope_caps_the_vx_reference_only_when_enabled():
     g = load_gains()
-    assert g.slow_landing.forward_deceleration == 0.0  # packaged: off (gains.toml says why)
     ref = lambda tau: Reference(x=20.0 * tau, z=-5.0, vx=20.0, vz=0.0)  # noqa: E731
     m = _level_measurement(5.0)
-    trk = Tracker(gains=g, u_trim=U_TRIM)
+    off = dataclasses.replace(g.slow_landing, forward_deceleration=0.0)
+    trk = Tracker(gains=dataclasses.replace(g, slow_landing=off), u_trim=U_TRIM)
     _, _, log = trk.step(trk.initial_state(m), ref, m)
     assert log.v_ref[0] == pytest.approx(20.0)
     sl = dataclasses.replace(g.slow_landing, forward_deceleration=4.0, forward_speed=2.0)
@@ -154,6 +156,84 @@ def test_forward_speed_envelope_caps_the_vx_reference_only_when_enabled():
     high = _level_measurement(60.0)
     _, _, log = trk.step(trk.initial_state(high), ref, high)
     assert log.v_ref[0] == pytest.approx(20.0)  # far above the ground the cap does not bind
+
+
+# The S-58's wheel points in body axes (x forward, z down), m: the 6-DOF model's gear (vehicle file).
+S58_GEAR = np.array([[1.0, 1.83, 1.96], [1.0, -1.83, 1.96], [-9.0, 0.0, 1.44]])
+
+
+def test_rotor_energy_limiter_shrinks_the_collective_authority_and_releases_it_for_the_cushion():
+    g = load_gains()
+    e = dataclasses.replace(g.energy, rotor_reserve=0.75, rotor_band=0.10, collective_reserve=math.radians(6.0),
+                            cushion_height=1.0)  # fmt: skip
+    trk = Tracker(gains=dataclasses.replace(g, energy=e), u_trim=U_TRIM)
+    top = g.limits.collective_max
+    assert trk.collective_limit(0.95, 10.0) == pytest.approx(top)  # above reserve + band: full authority
+    assert trk.collective_limit(0.75, 10.0) == pytest.approx(math.radians(6.0))  # at the reserve
+    assert trk.collective_limit(0.60, 10.0) == pytest.approx(math.radians(6.0))  # below it: held there
+    assert trk.collective_limit(0.80, 10.0) == pytest.approx(0.5 * (top + math.radians(6.0)))  # linear between
+    assert trk.collective_limit(0.60, 1.0) == pytest.approx(top)  # at the cushion height: released
+    off = Tracker(gains=dataclasses.replace(g, energy=dataclasses.replace(e, rotor_band=0.0)), u_trim=U_TRIM)
+    assert off.collective_limit(0.60, 10.0) == pytest.approx(top)  # band 0: off
+    # in the controller: the collective command never exceeds the limit at the measured rotor speed
+    m = _level_measurement(10.0, vz=8.0)._replace(rotor=0.74)
+    ref = lambda tau: Reference(x=20.0 * tau, z=-10.0, vx=20.0, vz=0.0)  # noqa: E731  (asks for a climb)
+    s = trk.initial_state(m)
+    for _ in range(200):
+        s, u, _log = trk.step(s, ref, m)
+        assert u[0] <= math.radians(6.0) + 1e-12
+
+
+def test_tail_pitch_limit_keeps_the_tail_wheel_at_its_clearance():
+    from autorot.sim6dof import lowest_wheel_height
+
+    g = load_gains()
+    sl = dataclasses.replace(g.slow_landing, tail_clearance=0.5, pitch_lead_time=0.3, theta=0.0)
+    trk = Tracker(gains=dataclasses.replace(g, slow_landing=sl), u_trim=U_TRIM, gear=S58_GEAR)
+    depth0 = float(np.max(S58_GEAR[:, 2]))  # lowest wheel below the CG at level attitude
+    for track_height, vz in [(1.0, 0.0), (2.0, 3.0), (4.0, 6.0)]:
+        lim = trk.tail_pitch_limit(track_height, vz)
+        # oracle: the simulator's own wheel geometry (quaternion attitude) at the predicted CG height and the
+        # limiting pitch puts the lowest wheel -- the tail wheel -- exactly at the clearance
+        x = np.zeros(State.BLADES)
+        x[State.Q0 : State.Q3 + 1] = quat_from_euler(0.0, lim, 0.0)
+        x[State.Z] = -(track_height + depth0 - vz * sl.pitch_lead_time)
+        assert lowest_wheel_height(x, S58_GEAR) == pytest.approx(sl.tail_clearance, abs=1e-9)
+    assert trk.tail_pitch_limit(4.0, 0.0) > trk.tail_pitch_limit(2.0, 0.0) > trk.tail_pitch_limit(1.0, 0.0)
+    assert trk.tail_pitch_limit(0.0, 5.0) == pytest.approx(sl.theta)  # never below the landing attitude
+    assert Tracker(gains=g, u_trim=U_TRIM).tail_pitch_limit(1.0, 0.0) == math.inf  # no gear: off
+    off = dataclasses.replace(g, slow_landing=dataclasses.replace(sl, tail_clearance=0.0))
+    assert Tracker(gains=off, u_trim=U_TRIM, gear=S58_GEAR).tail_pitch_limit(1.0, 0.0) == math.inf
+
+
+def test_descent_rate_floor_and_slow_landing_profile():
+    g = load_gains()
+    sl = dataclasses.replace(g.slow_landing, floor_deceleration=3.0, floor_height=6.0, landing_deceleration=2.0)
+    trk = Tracker(gains=dataclasses.replace(g, slow_landing=sl), u_trim=U_TRIM)
+    slow = lambda tau: Reference(x=20.0 * tau, z=-4.0, vx=20.0, vz=0.5)  # noqa: E731  (a slow final descent)
+    m = _level_measurement(4.0, vz=0.5)
+    _, _, log = trk.step(trk.initial_state(m), slow, m)
+    floor = math.sqrt(sl.descent_rate**2 + 2.0 * 3.0 * 4.0)
+    assert log.v_ref[2] == pytest.approx(min(floor, math.sqrt(sl.descent_rate**2 + 2.0 * sl.deceleration * 4.0)))
+    high = _level_measurement(7.0, vz=0.5)
+    _, _, log = trk.step(trk.initial_state(high), slow, high)
+    assert log.v_ref[2] == pytest.approx(0.5 + g.k_z * (-4.0 + 7.0))  # above floor_height: the plan (+ K_z)
+    low = _level_measurement(0.8, vz=2.0)
+    _, _, log = trk.step(trk.initial_state(low), slow, low)
+    assert log.mode is TrackerMode.SLOW_LANDING
+    assert log.v_ref[2] == pytest.approx(math.sqrt(sl.descent_rate**2 + 2.0 * 2.0 * 0.8))
+
+
+def test_measure_reads_the_rotor_speed():
+    from autorot.tracking.tracker import measure
+
+    x = np.zeros(State.BLADES)
+    x[State.Q0] = 1.0
+    x[State.Z] = -10.0
+    x[State.OMEGA] = 0.8 * 24.6
+    m = measure(x, S58_GEAR, 24.6)
+    assert m.rotor == pytest.approx(0.8) and m.height == pytest.approx(10.0 - 1.96)
+    assert measure(x, S58_GEAR).rotor == 1.0  # nominal speed not given
 
 
 @settings(max_examples=60)
@@ -187,7 +267,8 @@ def test_step_stays_finite_and_within_limits(height, v, eul, rates):
 @pytest.fixture(scope="module")
 def power_on_run(vehicle, model, trim20):
     """Level flight at 20 m/s asked to enter a steady 1.5 m/s descent at the same speed, rotor governed."""
-    traj = constant_velocity_trajectory(height=60.0, speed=20.0, duration=8.0, descent_rate=1.5)
+    # 120 m: above the heights where the forward-speed envelope caps 20 m/s (slow_landing.forward_deceleration)
+    traj = constant_velocity_trajectory(height=120.0, speed=20.0, duration=8.0, descent_rate=1.5)
     return track(traj, vehicle, engine_failure=False, extra_time_s=0.0, model=model, trim=trim20)
 
 

@@ -34,6 +34,7 @@ from ..ft import FunctionTrain
 from ..planning import Trajectory
 from ..planning.planner import check_initial_state, plan
 from ..sim6dof import HelicopterModel, TrimResult
+from ..tracking.replan import Replanner
 from ..tracking.tracker import TrackerGains, TrackResult, track
 
 __all__ = ["REFERENCES", "FlyError", "FlyResult", "plan_and_track", "plan_reference"]
@@ -151,6 +152,7 @@ def plan_and_track(
     gains: TrackerGains | None = None,
     model: HelicopterModel | None = None,
     trim: TrimResult | None = None,
+    replan_rate_hz: float | None = None,
 ) -> FlyResult:
     """Plan a landing from ``x0`` and fly it with the ADRC tracker on the 6-DOF model (``autorot track``).
 
@@ -171,14 +173,26 @@ def plan_and_track(
         Built from the problem's vehicle when omitted.
     trim : TrimResult, optional
         A converged power-on trim of ``model`` at the initial speed (skips the trim, ~2 s).
+    replan_rate_hz : float, optional
+        Replan from the current 6-DOF state at this rate while tracking (:mod:`autorot.tracking.replan`;
+        ``"ftdp"`` only: a direct solve takes ~1 s, ten 10 Hz cycles). ``None``: fly the open-loop plan.
 
     Returns
     -------
     FlyResult
     """
     problem = Problem() if problem is None else problem
+    if replan_rate_hz is not None and reference != "ftdp":
+        raise FlyError(f"replanning is for the 'ftdp' reference (reference = {reference!r}): a direct solve takes "
+                       "~1 s, ten 10 Hz cycles")  # fmt: skip
     trajectory, safe3, t_plan = plan_reference(x0, problem, reference=reference, value=value,
                                                direct_solver=direct_solver)  # fmt: skip
-    tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim)
+    replanner = None
+    if replan_rate_hz is not None:
+        from .montecarlo import FTDPPlanner
+
+        model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
+        replanner = Replanner(FTDPPlanner(problem=problem, value=value), model, replan_rate_hz)
+    tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim, replanner=replanner)
     return FlyResult(reference=reference, initial_state=np.asarray(trajectory.x[0], dtype=float),
                      reference_landed_safely=safe3, plan_time_s=t_plan, tracked=tracked)  # fmt: skip

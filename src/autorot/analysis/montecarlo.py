@@ -60,7 +60,7 @@ from ..planning import Trajectory
 from ..planning.policy import ValuePolicy
 from ..sim6dof import FrozenControls, HelicopterModel, Mode, Simulator, State, initial_state, trim_level_flight
 from ..sim6dof.rigid_body import quat_to_dcm
-from ..tracking.replan import three_dof_state
+from ..tracking.replan import Replanner, three_dof_state
 from ..tracking.tracker import SafeLandingLimits, TrackerError, track
 from ..vehicle import Vehicle, load_vehicle
 
@@ -307,6 +307,7 @@ class RunOutcome:
     plan_termination: str = ""  # the planned trajectory's termination ("touchdown", "left_box", ...)
     plan_time: float = math.nan  # s, wall time of the planner
     rms_height_error: float = math.nan  # m, tracking RMS before the slow-landing reset
+    replans: int = 0  # plans adopted in flight (ClosedLoopFlight.replan_rate_hz)
     wall_time: float = math.nan  # s, wall time of the whole run (not reproducible; everything else is)
 
     def __post_init__(self) -> None:
@@ -320,7 +321,8 @@ class RunOutcome:
             "touchdown_vz_mps": self.vz, "touchdown_phi_deg": math.degrees(self.phi),
             "touchdown_theta_deg": math.degrees(self.theta), "touchdown_rotor_pct": 100.0 * self.rotor_fraction,
             "min_rotor_pct": 100.0 * self.min_rotor_fraction, "plan_termination": self.plan_termination,
-            "plan_time_s": self.plan_time, "rms_height_error_m": self.rms_height_error, "wall_time_s": self.wall_time,
+            "plan_time_s": self.plan_time, "rms_height_error_m": self.rms_height_error, "replans": self.replans,
+            "wall_time_s": self.wall_time,
         }  # fmt: skip
 
 
@@ -392,16 +394,21 @@ class ClosedLoopFlight:
         Flight allowed past the trajectory's end, s.
     limits : SafeLandingLimits
         Touchdown criteria (shared with the tracker).
+    replan_rate_hz : float or None
+        Replan with ``planner`` from the current 6-DOF state at this rate while tracking
+        (:mod:`autorot.tracking.replan`); None flies the first plan open loop.
     """
 
     planner: Callable[[np.ndarray], Trajectory]
     vehicle: str = "s58"
     extra_time_s: float = 5.0
     limits: SafeLandingLimits = field(default_factory=SafeLandingLimits)
+    replan_rate_hz: float | None = None
 
     def describe(self) -> dict[str, Any]:
         d = getattr(self.planner, "describe", None)
         return {"flight": "closed_loop_6dof_adrc", "vehicle": self.vehicle, "extra_time_s": self.extra_time_s,
+                "replan_rate_hz": self.replan_rate_hz,
                 **(d() if callable(d) else {"planner": repr(self.planner)})}  # fmt: skip
 
     def __call__(self, run: RunConfig) -> RunOutcome:
@@ -440,9 +447,10 @@ class ClosedLoopFlight:
             return RunOutcome(index=run.index, landed_safely=False, cause="plan_error", message=str(exc).split("\n")[0],
                               min_rotor_fraction=min_rotor, wall_time=time.perf_counter() - t_start)  # fmt: skip
         plan_time = time.perf_counter() - t_plan
+        replanner = None if self.replan_rate_hz is None else Replanner(self.planner, model, self.replan_rate_hz)
         try:
             res = track(trajectory, vehicle, model=model, trim=trim, x0=x, wind=run.wind.shifted(run.delay),
-                        extra_time_s=self.extra_time_s, safe=self.limits)  # fmt: skip
+                        extra_time_s=self.extra_time_s, safe=self.limits, replanner=replanner)  # fmt: skip
         except TrackerError as exc:
             return RunOutcome(index=run.index, landed_safely=False, cause="track_error", message=str(exc),
                               min_rotor_fraction=min_rotor, plan_termination=trajectory.termination.value,
@@ -455,7 +463,8 @@ class ClosedLoopFlight:
             cause = classify(self.limits, td, min_rotor)
         return self._outcome(run, cause, td, min_rotor, res.history.status.value, t_start, run.delay,
                              plan_termination=trajectory.termination.value, plan_time=plan_time,
-                             rms_height_error=res.rms_tracking_error["height_m"])  # fmt: skip
+                             rms_height_error=res.rms_tracking_error["height_m"],
+                             replans=0 if res.replan is None else len(res.replan.adopted_t))  # fmt: skip
 
     @staticmethod
     def _outcome(run: RunConfig, cause: str, td, min_rotor: float, message: str, t_start: float, t_offset: float,

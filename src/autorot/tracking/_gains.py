@@ -29,6 +29,7 @@ __all__ = [
     "AxisGains",
     "ChannelGains",
     "ControlLimits",
+    "EnergyGains",
     "SlowLandingGains",
     "TrackerError",
     "TrackerGains",
@@ -201,6 +202,21 @@ class SlowLandingGains:
         capped at ``sqrt(forward_speed² + 2 a_x h)`` (h the height of the lowest wheel), m/s²; 0 disables it.
     forward_speed : float
         Touchdown forward speed of that envelope, m/s.
+    tail_clearance : float
+        Tail-wheel pitch limit: the pitch-attitude command is also limited so that every wheel aft of the CG
+        stays ``tail_clearance`` above the ground at the CG height predicted ``pitch_lead_time`` ahead
+        (:meth:`Tracker.tail_pitch_limit <autorot.tracking.tracker.Tracker.tail_pitch_limit>`), m; 0 disables it.
+    pitch_lead_time : float
+        Prediction time of that limit (the attitude loop's lag), s.
+    landing_deceleration : float
+        Descent-rate profile of the slow-landing mode: its reference is ``sqrt(v_td² + 2 a_l h)`` (h the lowest
+        wheel's height, ``v_td = descent_rate``), m/s²; 0 keeps the constant ``descent_rate`` (paper sec. 5.2).
+    floor_deceleration : float
+        Descent-rate floor of the tracking mode below ``floor_height``: the reference is at least
+        ``sqrt(v_td² + 2 a_f h)``, m/s² (a plan that ends in a slow final descent would cost rotor energy the
+        6-DOF rotor does not have: the descent is kept on a late-cushion profile instead); 0 disables it.
+    floor_height : float
+        Lowest-wheel height below which the floor acts, m.
     """
 
     reset_height: float = field(metadata=_u("m"))
@@ -212,6 +228,11 @@ class SlowLandingGains:
     attitude_rate: float = field(metadata=_u("rad/s"))
     forward_deceleration: float = field(metadata=_u("m/s^2", lo_open=False))
     forward_speed: float = field(metadata=_u("m/s", lo_open=False))
+    tail_clearance: float = field(metadata=_u("m", lo_open=False))
+    pitch_lead_time: float = field(metadata=_u("s", lo_open=False, hi=5.0))
+    landing_deceleration: float = field(metadata=_u("m/s^2", lo_open=False))
+    floor_deceleration: float = field(metadata=_u("m/s^2", lo_open=False))
+    floor_height: float = field(metadata=_u("m", lo_open=False))
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -222,6 +243,40 @@ class SlowLandingGains:
             )
         if abs(self.theta) > self.theta_max:
             raise TrackerError(f"SlowLandingGains.theta = {self.theta!r} rad must be within ±theta_max")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnergyGains:
+    """Rotor-energy management near the ground: a collective limit scheduled on rotor speed.
+
+    Above ``cushion_height`` (lowest wheel) the collective command may not exceed
+
+        ``θ0,max(Ω) = collective_reserve + s (limits.collective_max − collective_reserve)``,
+        ``s = clip((Ω/Ω_0 − rotor_reserve) / rotor_band, 0, 1)``,
+
+    so that the collective authority shrinks as the rotor speed approaches ``rotor_reserve`` and the
+    energy left is saved for the final cushion; at and below ``cushion_height`` the limit is
+    ``limits.collective_max`` again (what a pilot does: flare, level, cushion at the very end).
+
+    Parameters
+    ----------
+    rotor_reserve : float
+        Rotor speed at which the collective limit reaches ``collective_reserve``, fraction of Ω_0.
+    rotor_band : float
+        Width of the rotor-speed band over which the limit shrinks, fraction of Ω_0; 0 disables the limiter.
+    collective_reserve : float
+        Collective limit at and below ``rotor_reserve``, rad.
+    cushion_height : float
+        Height of the lowest wheel at and below which the limiter is released, m.
+    """
+
+    rotor_reserve: float = field(metadata=_u("1", hi=1.5))
+    rotor_band: float = field(metadata=_u("1", lo_open=False, hi=1.0))
+    collective_reserve: float = field(metadata=_u("rad", lo=-math.pi / 4, lo_open=False, hi=math.pi / 4))
+    cushion_height: float = field(metadata=_u("m", lo_open=False))
+
+    def __post_init__(self) -> None:
+        _validate(self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -250,6 +305,8 @@ class TrackerGains:
         Inner loop on (φ, p), (θ, q) and (ψ, r); the yaw axis is the PI heading stabiliser.
     limits : ControlLimits
     slow_landing : SlowLandingGains
+    energy : EnergyGains
+        Rotor-speed scheduled collective limit (rotor-energy management near the ground).
     """
 
     period: float = field(metadata=_u("s", hi=0.1))
@@ -267,12 +324,14 @@ class TrackerGains:
     yaw: AxisGains
     limits: ControlLimits
     slow_landing: SlowLandingGains
+    energy: EnergyGains
 
     def __post_init__(self) -> None:
         _validate(self)
         for name, kind in (("vxb", ChannelGains), ("vyb", ChannelGains), ("vzb", ChannelGains),
                            ("roll", AxisGains), ("pitch", AxisGains), ("yaw", AxisGains),
-                           ("limits", ControlLimits), ("slow_landing", SlowLandingGains)):  # fmt: skip
+                           ("limits", ControlLimits), ("slow_landing", SlowLandingGains),
+                           ("energy", EnergyGains)):  # fmt: skip
             if not isinstance(getattr(self, name), kind):
                 raise TrackerError(f"TrackerGains.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
 
@@ -290,6 +349,7 @@ _SECTIONS: dict[str, type] = {
     "inner.yaw": AxisGains,
     "limits": ControlLimits,
     "slow_landing": SlowLandingGains,
+    "energy": EnergyGains,
 }
 
 

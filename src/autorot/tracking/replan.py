@@ -81,15 +81,22 @@ class Replanner:
         The 6-DOF model flown (for :func:`three_dof_state`).
     rate_hz : float
         Replanning rate, in ``[MIN_RATE_HZ, MAX_RATE_HZ]`` (issue 7 asks for >= 10 Hz).
+    floor_height : float
+        No replanning below this height of the 3-DOF reference point (m, >= 0): the flare and the cushion
+        follow the plan in force there (a committed flare). 0 replans down to the tracker's slow-landing reset.
     """
 
-    def __init__(self, planner: Callable[[FloatArray], Trajectory], model: HelicopterModel, rate_hz: float) -> None:
+    def __init__(self, planner: Callable[[FloatArray], Trajectory], model: HelicopterModel, rate_hz: float,
+                 floor_height: float = 0.0) -> None:  # fmt: skip
         if not callable(planner):
             raise TypeError(f"planner must be callable, got {type(planner).__name__}")
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ):
             raise ValueError(f"replan rate = {rate_hz!r} Hz is outside the allowed range [{MIN_RATE_HZ:g}, "
                              f"{MAX_RATE_HZ:g}] Hz")  # fmt: skip
+        if not (isinstance(floor_height, int | float) and math.isfinite(floor_height) and floor_height >= 0.0):
+            raise ValueError(f"replan floor height = {floor_height!r} m: must be a finite number >= 0")
         self.planner, self.model, self.rate_hz = planner, model, float(rate_hz)
+        self.floor_height = float(floor_height)
         self.period = 1.0 / self.rate_hz
         self.log = ReplanLog()
         self._next_t = self.period  # the flight starts on the initial plan
@@ -99,9 +106,12 @@ class Replanner:
         if t + 1e-9 < self._next_t:
             return None
         self._next_t = (math.floor(t / self.period + 1e-9) + 1) * self.period  # the next multiple of the period
+        x3 = three_dof_state(x, self.model)
+        if -x3[0] < self.floor_height:
+            return None
         t0 = time.perf_counter()
         try:
-            trajectory = self.planner(three_dof_state(x, self.model))
+            trajectory = self.planner(x3)
         except ValueError as exc:
             self.log.planner_s.append(time.perf_counter() - t0)
             return self._refuse(t, str(exc).split("\n")[0])

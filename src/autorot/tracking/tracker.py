@@ -19,9 +19,14 @@ Structure (spec ``tracking_and_sixdof.md`` part A; Wang et al. 2020, sec. 3 and 
 Near the ground (lowest wheel at or below ``slow_landing.reset_height``, 1.0 m, paper sec. 5.2) the
 controller is reset, once and for good, to a slow-landing mode: the attitude references are brought to
 wings level and ``slow_landing.theta`` at a limited rate, the horizontal channels stop tracking and the
-vertical channel's reference becomes the constant descent rate ``slow_landing.descent_rate``. Above it two
-envelopes protect the landing: the pitch limit shrinks below ``slow_landing.envelope_height`` and the
-descent-rate reference is capped at ``sqrt(v_td² + 2 a h)``.
+vertical channel's reference becomes the constant descent rate ``slow_landing.descent_rate`` (or, optionally,
+the profile ``sqrt(v_td² + 2 a_l h)``, ``slow_landing.landing_deceleration``). Above it envelopes shape the
+landing: the pitch limit shrinks below ``slow_landing.envelope_height``; the descent-rate reference is capped
+at ``sqrt(v_td² + 2 a h)`` and, below ``slow_landing.floor_height``, kept at least at ``sqrt(v_td² + 2 a_f h)``;
+the forward-speed reference is capped at ``sqrt(v_x,td² + 2 a_x h)`` (``slow_landing.forward_deceleration``).
+Two further near-ground limits exist, off in the packaged set (gains.toml says what they measured): a pitch
+limit that keeps the tail wheel clear (:meth:`Tracker.tail_pitch_limit`) and a collective limit scheduled on
+rotor speed (:meth:`Tracker.collective_limit`, :class:`EnergyGains`).
 
 Choices against the printed paper (documented where they are made; the gain file says why for each number):
 
@@ -85,6 +90,24 @@ Session-5 study (one run each; scratch script flying cached direct references wi
   (rotor_speed_min 0.8 or 0.75 with θ_td 3°, touchdown_vx_max 1.0, pitch_limit 15-18°, pitch_rate_limit
   0.25 rad/s) made the 6dof NLP infeasible for IPOPT. No closed-loop safe landing yet.
 
+Session-6 study: the first safe closed-loop landing
+---------------------------------------------------
+The FT-DP plan of the 6dof case (packaged value of session 5) with the session-5 gains touched down at v_z 5.81,
+v_xb 10.04 m/s: the plan keeps 11-14 m/s down to 5 m and ends in a slow 1.5 s descent at 12° pitch over the last
+1.5 m that its 3-DOF model (ground effect, no stall) affords and the 6-DOF rotor does not. Retuned near-ground
+envelopes (gains.toml, random, differential-evolution and local searches, ~3000 runs of ~1 s; scripts in the
+session report) land it: v_z 1.88, v_xb 2.36 m/s, θ 11.5° (tail wheel first), φ 1.2°, rotor ≥ 70.3 %. What
+does it: the forward-speed envelope (2.7 m/s², binding from ~70 m at 20 m/s) flares the aircraft early, to
+~22°, converting speed while the descent still drives the rotor; an earlier, softer descent-rate envelope
+(4.26 m/s²) with a floor below 4.3 m (no slow final descent); a pitch held near 12° through the last metre
+(``theta_max`` 12.48°, ``attitude_rate`` 2.54°/s; levelling lifts the tail wheel and prolongs the float, each
+second of which costs ~20 % rotor speed); a faster vertical channel (2.5 / 7.5 rad/s). The margin is small
+(rotor 0.3 % above the floor) and the landing is a knife edge: 10 of 22 one-parameter changes of ±5 % stay safe.
+The tail-wheel pitch limit and the rotor-speed collective limiter were measured and do not help: the energy is
+short before the cushion, not in it. The same gains on other references: the scheduled reference v_z 2.64,
+v_x 1.64 m/s, rotor 67.5 %; the direct reference (``--preset 6dof``) v_z 2.86, v_x 2.62 m/s, rotor 62.6 %; the
+FT-DP plans of cases 1-4 v_z / v_x 1.42 / 2.18 (rotor 67.5 %), 3.80 / 4.25, 5.09 / 4.27, 4.16 / 6.90 m/s: unsafe.
+
 Examples
 --------
 The body-velocity reference rotation is orthonormal and equals the printed matrix at φ = ψ = 0:
@@ -131,6 +154,7 @@ from ._gains import (
     AxisGains,
     ChannelGains,
     ControlLimits,
+    EnergyGains,
     SlowLandingGains,
     TrackerError,
     TrackerGains,
@@ -145,6 +169,7 @@ from ._reference import (
     scheduled_autorotation,
 )
 from .adrc import ADRCChannel, ADRCState, td2_step
+from .replan import ReplanLog, Replanner
 
 __all__ = [
     "PAPER_6DOF_SCHEDULE",
@@ -152,6 +177,7 @@ __all__ = [
     "AxisGains",
     "ChannelGains",
     "ControlLimits",
+    "EnergyGains",
     "Measurement",
     "Reference",
     "SafeLandingLimits",
@@ -287,15 +313,17 @@ class Measurement(NamedTuple):
     v_body: FloatArray  #: (3,) body velocity (u, v, w), m/s
     euler: FloatArray  #: (3,) roll, pitch, yaw, rad
     rates: FloatArray  #: (3,) body rates p, q, r, rad/s
+    rotor: float = 1.0  #: hub rotor speed, fraction of Ω_0 (the rotor-energy limiter, :class:`EnergyGains`)
 
 
-def measure(x: FloatArray, gear: FloatArray) -> Measurement:
+def measure(x: FloatArray, gear: FloatArray, rotor_speed_nominal: float | None = None) -> Measurement:
     """Extract the tracker's measurement from a 6-DOF state ``x`` (wheel points ``gear``, (3, 3) m, body axes).
 
     ``track_height`` is the CG height less the depth of the lowest wheel below the CG at level attitude: the
     3-DOF model's height, whose z = 0 is "wheels on the ground at level attitude" (model eq 12, z0). The lowest
     wheel itself moves by metres against it in a flare (the tail wheel is 9 m aft of the CG), which is right for
-    the ground-contact logic but not for following the planned height.
+    the ground-contact logic but not for following the planned height. ``rotor`` is ``Ω / rotor_speed_nominal``
+    (1.0 when the nominal speed is not given).
     """
     return Measurement(
         height=lowest_wheel_height(x, gear),
@@ -305,6 +333,7 @@ def measure(x: FloatArray, gear: FloatArray) -> Measurement:
         v_body=np.array(x[State.U : State.W + 1], dtype=float),
         euler=np.array(euler_angles(x), dtype=float),
         rates=np.array(x[State.P : State.R + 1], dtype=float),
+        rotor=1.0 if rotor_speed_nominal is None else float(x[State.OMEGA]) / float(rotor_speed_nominal),
     )
 
 
@@ -364,16 +393,19 @@ class Tracker:
         Heading of the trajectory (the yaw stabiliser's reference), rad.
     h : float or None
         Controller step, s; ``None`` takes ``gains.period``.
+    gear : array_like, shape (n, 3), optional
+        Wheel contact points in body axes (x forward, z down), m: needed by the tail-wheel pitch limit
+        (``slow_landing.tail_clearance``); without it that limit is off.
 
     Examples
     --------
     >>> trk = Tracker(gains=load_gains(), u_trim=np.radians([5.2, 1.7, 0.6, 4.0]), psi0=0.0)
     >>> eul = np.radians([-1.0, -3.2, 0.0])
     >>> v_earth = np.array([20.0, 0.0, 0.0])
-    >>> m = Measurement(height=50.0, track_height=50.0, y=0.0, v_earth=v_earth,
+    >>> m = Measurement(height=100.0, track_height=100.0, y=0.0, v_earth=v_earth,
     ...                 v_body=body_velocity_rotation(*eul) @ v_earth, euler=eul, rates=np.zeros(3))
     >>> s = trk.initial_state(m)
-    >>> s, u, log = trk.step(s, lambda tau: Reference(x=20.0 * tau, z=-50.0, vx=20.0, vz=0.0), m)
+    >>> s, u, log = trk.step(s, lambda tau: Reference(x=20.0 * tau, z=-100.0, vx=20.0, vz=0.0), m)
     >>> bool(np.allclose(u, trk.u_trim, atol=1e-9))     # on the reference: a bumpless start on the trim
     True
     """
@@ -382,6 +414,7 @@ class Tracker:
     u_trim: FloatArray
     psi0: float = 0.0
     h: float | None = None
+    gear: FloatArray | None = None
     adrc: ADRCChannel = field(init=False, repr=False)
     ref_r: FloatArray = field(init=False, repr=False)
 
@@ -399,6 +432,12 @@ class Tracker:
         if not (math.isfinite(h) and 0.0 < h <= 0.1):
             raise TrackerError(f"Tracker.h = {self.h!r} s is outside the allowed range (0, 0.1] s")
         object.__setattr__(self, "h", h)
+        if self.gear is not None:
+            gear = np.array(self.gear, dtype=float)
+            if gear.ndim != 2 or gear.shape[1] != 3 or gear.shape[0] < 1 or not np.all(np.isfinite(gear)):
+                raise TrackerError(f"Tracker.gear must be (n, 3) finite wheel points in m, got shape {gear.shape}")
+            gear.setflags(write=False)
+            object.__setattr__(self, "gear", gear)
         g = self.gains
         ch = (g.vxb, g.vyb, g.vzb)
         adrc = ADRCChannel.from_bandwidth(
@@ -444,15 +483,60 @@ class Tracker:
         s = 1.0 if span <= 0.0 else min(max((height - sl.reset_height) / span, 0.0), 1.0)
         return low + s * (top - low)
 
+    def tail_pitch_limit(self, track_height: float, descent_rate: float) -> float:
+        """Pitch-attitude limit (rad) that keeps the wheels aft of the CG ``slow_landing.tail_clearance`` clear.
+
+        With the CG height predicted ``slow_landing.pitch_lead_time`` ahead, ``H = track_height + d_0 −
+        v_z t_lead − c`` (``d_0`` the depth of the lowest wheel at level attitude, :func:`measure`), a wheel at
+        body ``(x < 0, z)`` is clear at pitch θ (wings level) while ``z cos θ − x sin θ = R cos(θ − α) ≤ H``,
+        i.e. ``θ ≤ α − arccos(H / R)`` with ``R = hypot(x, z)``, ``α = atan2(−x, z)``. The tail wheel of the
+        S-58 (9 m aft) is then the binding one: the aircraft is levelled before the tail wheel can touch. Returns
+        ``inf`` when the limit is off (``tail_clearance`` 0 or no gear) and never less than
+        ``slow_landing.theta``, so that the landing attitude is always allowed.
+        """
+        sl = self.gains.slow_landing
+        if sl.tail_clearance <= 0.0 or self.gear is None:
+            return math.inf
+        gear = self.gear
+        big = float(np.max(gear[:, 2]))
+        h_cg = track_height + big - max(descent_rate, 0.0) * sl.pitch_lead_time - sl.tail_clearance
+        out = math.inf
+        for x, z in gear[gear[:, 0] < 0.0][:, [0, 2]]:
+            r = math.hypot(x, z)
+            alpha = math.atan2(-x, z)
+            lim = alpha - math.acos(min(max(h_cg / r, -1.0), 1.0))
+            out = min(out, lim)
+        return max(out, sl.theta)
+
+    def collective_limit(self, rotor: float, height: float) -> float:
+        """Largest collective command (rad) at rotor speed ``rotor`` (fraction of Ω_0) and lowest-wheel ``height`` (m).
+
+        The rotor-energy limiter of :class:`EnergyGains`: ``limits.collective_max`` with the rotor above
+        ``rotor_reserve + rotor_band`` or the wheel at or below ``cushion_height``, shrinking linearly to
+        ``collective_reserve`` at ``rotor_reserve`` in between.
+        """
+        e = self.gains.energy
+        top = self.gains.limits.collective_max
+        if e.rotor_band <= 0.0 or height <= e.cushion_height:
+            return top
+        s = min(max((rotor - e.rotor_reserve) / e.rotor_band, 0.0), 1.0)
+        low = min(max(e.collective_reserve, self.gains.limits.collective_min), top)
+        return low + s * (top - low)
+
     def _integrate_commands(
-        self, command: FloatArray, accel: FloatArray, mode: TrackerMode, theta_max: float
+        self,
+        command: FloatArray,
+        accel: FloatArray,
+        mode: TrackerMode,
+        theta_max: float,
+        collective_max: float | None = None,
     ) -> FloatArray:
         """Advance the command double integrators by ``h`` under rate and value limits; return the new (3, 2)."""
         h = self.h
         lim = self.gains.limits
         sl = self.gains.slow_landing
         lo = np.array([-theta_max, -lim.phi, lim.collective_min])
-        hi = np.array([theta_max, lim.phi, lim.collective_max])
+        hi = np.array([theta_max, lim.phi, lim.collective_max if collective_max is None else collective_max])
         rate_max = np.array([lim.attitude_rate, lim.attitude_rate, lim.collective_rate])
         value, rate = command[:, 0], command[:, 1]
         new_rate = np.clip(rate + h * accel, -rate_max, rate_max)
@@ -507,8 +591,15 @@ class Tracker:
             # eq 26 input vector (see the module docstring for the lateral entry)
             dz = min(max(g.k_z * (ref.z + m.track_height), -g.z_correction_max), g.z_correction_max)
             v_ref = np.array([ref.vx, g.k_y * (0.0 - m.y), dz + ref.vz])
+            if sl.floor_deceleration > 0.0 and m.height <= sl.floor_height:
+                # descent-rate floor near the ground: no slow final descent (it drains the rotor)
+                floor = math.sqrt(sl.descent_rate**2 + 2.0 * sl.floor_deceleration * max(m.height, 0.0))
+                v_ref[2] = max(v_ref[2], floor)
         else:
-            v_ref = np.array([m.v_earth[0], m.v_earth[1], sl.descent_rate])
+            vz_land = sl.descent_rate
+            if sl.landing_deceleration > 0.0:  # a constant-deceleration profile down to v_td at the ground
+                vz_land = math.sqrt(sl.descent_rate**2 + 2.0 * sl.landing_deceleration * max(m.height, 0.0))
+            v_ref = np.array([m.v_earth[0], m.v_earth[1], vz_land])
         # near-ground descent-rate envelope: a constant-deceleration profile down to v_td at the ground
         v_ref[2] = min(v_ref[2], math.sqrt(sl.descent_rate**2 + 2.0 * sl.deceleration * max(m.height, 0.0)))
         if mode is TrackerMode.TRACKING and sl.forward_deceleration > 0.0:
@@ -524,7 +615,9 @@ class Tracker:
         # integral s, so the ESO sees body velocities free of the frame's rotation (the error is unchanged)
         kin = state.kinematic + h * np.cross(m.v_body, m.rates)  # s' = -omega x v = v x omega
         adrc_state, u = self.adrc.step(adrc_state, vb_ref - kin, m.v_body - kin)  # eqs 23-25
-        command = self._integrate_commands(state.command, _CHANNEL_SIGN * u, mode, self.theta_limit(m.height))
+        theta_max = min(self.theta_limit(m.height), self.tail_pitch_limit(m.track_height, float(m.v_earth[2])))
+        command = self._integrate_commands(state.command, _CHANNEL_SIGN * u, mode, theta_max,
+                                           self.collective_limit(m.rotor, m.height))  # fmt: skip
         # the ESO must integrate the acceleration actually applied (limits, slow-landing override)
         applied = _CHANNEL_SIGN * (command[:, 1] - state.command[:, 1]) / h
         adrc_state = adrc_state._replace(u=applied)
@@ -650,11 +743,21 @@ class _Recorder:
     (zero-order hold in between), so its step is exactly ``every * dt``.
     """
 
-    def __init__(self, tracker: Tracker, trajectory: Trajectory, gear: FloatArray, every: int) -> None:
+    def __init__(
+        self,
+        tracker: Tracker,
+        trajectory: Trajectory,
+        gear: FloatArray,
+        every: int,
+        rotor_speed_nominal: float,
+        replanner: Replanner | None = None,
+    ) -> None:
         self.tracker = tracker
+        self.replanner = replanner
         self.trajectory = trajectory
         self.reference_at = functools.partial(sample_reference, trajectory)
         self.gear = gear
+        self.rotor_speed_nominal = rotor_speed_nominal
         self.every = every
         self.calls = 0
         self.state: TrackerState | None = None
@@ -663,9 +766,14 @@ class _Recorder:
 
     def __call__(self, t: float, x: FloatArray, u_prev: FloatArray) -> FloatArray:
         if self.calls % self.every == 0:
-            m = measure(x, self.gear)
+            m = measure(x, self.gear, self.rotor_speed_nominal)
             if self.state is None:
                 self.state = self.tracker.initial_state(m)
+            elif self.replanner is not None and self.state.mode is TrackerMode.TRACKING:
+                new = self.replanner.update(t, x)
+                if new is not None:  # fly the new plan from its start (replan.py: bumpless)
+                    self.reference_at = functools.partial(sample_reference, new)
+                    self.state = self.state._replace(clock=0.0)
             self.state, self.u, log = self.tracker.step(self.state, self.reference_at, m)
             ref = log.reference
             self.rows.append((t, log.clock, int(log.mode), -ref.z, ref.vx, ref.vz, m.track_height, m.v_earth, log.v_ref,
@@ -713,6 +821,9 @@ class TrackResult:
         earth-velocity errors v_x, v_y, v_z (m/s) against the trajectory's reference.
     sim_time_s, wall_time_s : float
         Simulated time flown and wall time of the closed-loop simulation (after trim), s.
+    replan : ReplanLog or None
+        What the replanner did (``track(replanner=...)``); the errors above are then against the reference
+        in force at each step. None: the open-loop plan was flown.
     """
 
     trajectory: Trajectory
@@ -727,6 +838,7 @@ class TrackResult:
     rms_tracking_error: dict[str, float]
     sim_time_s: float
     wall_time_s: float
+    replan: ReplanLog | None = None
 
     def to_dict(self) -> dict:
         """The ``autorot track --json`` object (design.md contract)."""
@@ -741,7 +853,7 @@ class TrackResult:
                 "theta_deg": math.degrees(td.theta),
                 "rotor_pct": 100.0 * td.rotor_fraction,
             }
-        return {
+        out = {
             "touchdown": touchdown,
             "landed_safely": bool(self.landed_safely),
             "min_rotor_pct": float(self.min_rotor_pct),
@@ -749,6 +861,9 @@ class TrackResult:
             "sim_time_s": float(self.sim_time_s),
             "wall_time_s": float(self.wall_time_s),
         }
+        if self.replan is not None:  # design.md's keys, plus this one with replanning
+            out["replan"] = self.replan.to_dict()
+        return out
 
 
 def _check_trajectory(trajectory: object) -> Trajectory:
@@ -778,6 +893,7 @@ def track(
     sim_config: SimConfig | None = None,
     x0: FloatArray | None = None,
     wind: Callable[[float], FloatArray] | None = None,
+    replanner: Replanner | None = None,
 ) -> TrackResult:
     """Fly ``trajectory`` with the ADRC tracker on the 6-DOF simulator (``autorot track``).
 
@@ -811,6 +927,10 @@ def track(
     wind : callable, optional
         ``wind(t) -> (north, east, down)`` wind velocity in earth axes, m/s, at time ``t`` of this run
         (:meth:`Simulator.run <autorot.sim6dof.Simulator.run>`). ``None``: still air.
+    replanner : Replanner, optional
+        Closed-loop replanning (:mod:`autorot.tracking.replan`): while tracking, a new plan from the current
+        state at the replanner's rate replaces the reference; its log is ``result.replan``. ``None``: the
+        open-loop plan is flown.
 
     Returns
     -------
@@ -857,14 +977,14 @@ def track(
 
     sim = Simulator(model, sim_config)
     every = max(1, round(gains.period / sim.dt))
-    tracker = Tracker(gains=gains, u_trim=trim.controls, psi0=0.0, h=every * sim.dt)
+    tracker = Tracker(gains=gains, u_trim=trim.controls, psi0=0.0, h=every * sim.dt, gear=model.gear)
     if x0 is None:
         x0 = initial_state(model, trim, height0)
     else:
         x0 = np.array(x0, dtype=float)
         if x0.shape != (model.layout.size,) or not np.all(np.isfinite(x0)):
             raise TrackerError(f"x0 has shape {x0.shape}: need {model.layout.size} finite 6-DOF state values")
-    rec = _Recorder(tracker, trajectory, model.gear, every)
+    rec = _Recorder(tracker, trajectory, model.gear, every, model.vehicle.rotor_speed_nominal, replanner)
     duration = float(trajectory.t[-1]) + float(extra_time_s)
     t0 = time.perf_counter()
     hist = sim.run(
@@ -894,4 +1014,5 @@ def track(
         rms_tracking_error=rms,
         sim_time_s=float(hist.t[-1]),
         wall_time_s=wall,
+        replan=None if replanner is None else replanner.log,
     )
