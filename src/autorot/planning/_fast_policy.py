@@ -13,7 +13,8 @@ Nothing is typed twice: the dynamics are the model's ``ideal_induced_velocity`` 
 the costs the ``register_jitable`` forms of :mod:`autorot.dp.problem` that the Problem methods also call. What
 is written here is the glue the numpy path spells with array operations: the normalisation of eq 18, the step
 and crossing of ``sl_step``, the multilinear function-train read (``FunctionTrain.evaluate``: clamp to the box,
-cell by binary search on the non-uniform nodes, blend the two core slices, multiply) and the transform's inverse.
+cell by binary search on the non-uniform nodes, blend the two core slices, multiply; or, on grids of at most
+``DENSE_MAX_NODES`` nodes, the same function read from the train's full tensor) and the transform's inverse.
 The tests check it against the numpy path at random states (tests/planning/test_fast_policy.py).
 
 Compilation happens when a :class:`CompiledSLPolicy` is built (cached on disk, ``cache=True``), so that a
