@@ -66,25 +66,25 @@ def main() -> None:
         planner = mc.ScheduledPlanner()
     modes = {"open_loop": None} if args.replan_rate is None else {"open_loop": None, "replan": args.replan_rate}
     results = Path(__file__).parent / "results"
+    stem = f"sweep-{args.planner}"
     out, sweeps = {}, {}
     for mode, rate in modes.items():
         flight = mc.ClosedLoopFlight(planner=planner, replan_rate_hz=rate)
         with mc.sweep_executor(args.scheduler, args.workers) as ex:
             res = mc.run_sweep(config, flight, executor=ex, progress=True)
-        name = f"sweep-{args.planner}" + ("" if rate is None else "-replan")
-        res.write(results / f"{name}.nc")
+        res.write(results / f"{stem}{'' if rate is None else '-replan'}.nc")
         if args.plot:
             from autorot.plotting import plot_sweep
 
-            stem = Path(args.plot)
-            plot_sweep(res, stem if rate is None else stem.with_name(f"{stem.stem}-replan{stem.suffix}"))
+            fig = Path(args.plot)
+            plot_sweep(res, fig if rate is None else fig.with_name(f"{fig.stem}-replan{fig.suffix}"))
         sweeps[mode], out[mode] = res, _summary(res, args, config)
         sys.stdout.write(f"{mode}{'' if rate is None else f' ({rate:g} Hz)'}: {res.summary().table()}\n"
                          f"  {res.wall_time_s:.0f} s wall\n")  # fmt: skip
     if len(sweeps) == 2:
         out["paired"] = paired(sweeps["open_loop"], sweeps["replan"])
         sys.stdout.write(f"same runs, open loop vs replanning: {out['paired']}\n")
-    name = f"sweep-{args.planner}" + ("" if args.replan_rate is None else "-replan")
+    name = stem + ("" if args.replan_rate is None else "-replan")
     write_text_atomic(results / f"{name}.json", json.dumps(out if len(out) > 1 else out["open_loop"], indent=1) + "\n")
 
 

@@ -63,11 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     solver = None
     setup = 0.0
     if args.reference == "direct":
-        from autorot.baselines.direct import DirectSolver
+        from autorot.baselines.direct import DirectOptions, DirectSolver
 
         t0 = time.perf_counter()
-        from autorot.baselines.direct import DirectOptions
-
         solver = DirectSolver(problem, DirectOptions.for_6dof() if args.preset == "6dof" else None)
         setup = time.perf_counter() - t0
     model = HelicopterModel.from_vehicle(vehicle)

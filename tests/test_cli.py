@@ -257,7 +257,8 @@ def test_hv_by_the_direct_method(capsys):
 
 @pytest.mark.parametrize(("argv", "needle"), [
     (("track", "--case", "6dof", "--replan-rate", "0.5"), "--replan-rate 0.5: must be in [1, 100] Hz"),
-    (("track", "--case", "6dof", "--reference", "direct", "--replan-rate", "10"), "--replan-rate is for --reference ftdp"),
+    (("track", "--case", "6dof", "--reference", "direct", "--replan-rate", "10"),
+     "--replan-rate is for --reference ftdp"),
     (("sweep", "--runs", "2", "--replan-rate", "500"), "--replan-rate 500: must be in [1, 100] Hz"),
 ])  # fmt: skip
 def test_replan_rate_errors_are_one_line(capsys, argv, needle):

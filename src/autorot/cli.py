@@ -476,6 +476,9 @@ def _cmd_track(args: argparse.Namespace) -> None:
 
     problem = _problem(args.vehicle)
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)  # before any slow work
+    _check_replan_rate(args.replan_rate)
+    if args.replan_rate is not None and args.reference != "ftdp":
+        raise UserError("autorot track: --replan-rate is for --reference ftdp (a direct solve takes ~1 s)")
     if args.reference == "direct" and args.value is not None:
         raise UserError("autorot track: --value is for --reference ftdp; the direct method needs no value function")
     value = _value_for(problem, args.value) if args.reference == "ftdp" else None
@@ -487,9 +490,6 @@ def _cmd_track(args: argparse.Namespace) -> None:
         from .baselines.direct import DirectOptions, DirectSolver
 
         solver = DirectSolver(problem, DirectOptions.for_6dof())
-    _check_replan_rate(args.replan_rate)
-    if args.replan_rate is not None and args.reference != "ftdp":
-        raise UserError("autorot track: --replan-rate is for --reference ftdp (a direct solve takes ~1 s)")
     result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver,
                             replan_rate_hz=args.replan_rate)  # fmt: skip
     if args.plot:

@@ -165,6 +165,8 @@ class CompiledSLPolicy:
         self._node_start = np.cumsum([0] + [len(a) for a in grid.nodes]).astype(np.int64)
         self.reader = _chosen_reader(reader, grid.size)
         self._fpar, self._ipar = _parameters(problem, scheme, search, transform, dense=self.reader == "dense")
+        # the value's three arrays, read by the kernel as the flag _I_DENSE says: a train's (cores, core offsets,
+        # ranks) or a dense tensor's (node values, strides, unit ranks)
         self._cores, self._core_start, self._ranks = (_dense_arrays if self.reader == "dense" else _train_arrays)(train)
         lo = np.asarray(problem.control_lower, dtype=float)
         hi = np.asarray(problem.control_upper, dtype=float)

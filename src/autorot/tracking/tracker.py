@@ -225,6 +225,12 @@ class TrackerMode(IntEnum):
     SLOW_LANDING = 1  #: reset near the ground (paper sec. 5.2), latched
 
 
+def braking_speed(v_end: float, deceleration: float, height: float) -> float:
+    """``sqrt(v_end^2 + 2 a h)``: the speed from which a constant deceleration ``a`` (m/s^2) over the height
+    ``h`` (m, clamped at 0) ends at ``v_end`` (m/s) on the ground (the tracker's near-ground envelopes)."""
+    return math.sqrt(v_end**2 + 2.0 * deceleration * max(height, 0.0))
+
+
 def body_velocity_rotation(phi: float, theta: float, psi: float = 0.0) -> FloatArray:
     """Earth→body direction-cosine matrix of the 3-2-1 Euler angles (eq 26, proper form).
 
@@ -593,19 +599,17 @@ class Tracker:
             v_ref = np.array([ref.vx, g.k_y * (0.0 - m.y), dz + ref.vz])
             if sl.floor_deceleration > 0.0 and m.height <= sl.floor_height:
                 # descent-rate floor near the ground: no slow final descent (it drains the rotor)
-                floor = math.sqrt(sl.descent_rate**2 + 2.0 * sl.floor_deceleration * max(m.height, 0.0))
-                v_ref[2] = max(v_ref[2], floor)
+                v_ref[2] = max(v_ref[2], braking_speed(sl.descent_rate, sl.floor_deceleration, m.height))
         else:
             vz_land = sl.descent_rate
             if sl.landing_deceleration > 0.0:  # a constant-deceleration profile down to v_td at the ground
-                vz_land = math.sqrt(sl.descent_rate**2 + 2.0 * sl.landing_deceleration * max(m.height, 0.0))
+                vz_land = braking_speed(sl.descent_rate, sl.landing_deceleration, m.height)
             v_ref = np.array([m.v_earth[0], m.v_earth[1], vz_land])
         # near-ground descent-rate envelope: a constant-deceleration profile down to v_td at the ground
-        v_ref[2] = min(v_ref[2], math.sqrt(sl.descent_rate**2 + 2.0 * sl.deceleration * max(m.height, 0.0)))
+        v_ref[2] = min(v_ref[2], braking_speed(sl.descent_rate, sl.deceleration, m.height))
         if mode is TrackerMode.TRACKING and sl.forward_deceleration > 0.0:
             # forward-speed envelope: the same constant-deceleration profile for v_x
-            cap = math.sqrt(sl.forward_speed**2 + 2.0 * sl.forward_deceleration * max(m.height, 0.0))
-            v_ref[0] = min(v_ref[0], cap)
+            v_ref[0] = min(v_ref[0], braking_speed(sl.forward_speed, sl.forward_deceleration, m.height))
         # paper Table 4 "TD speed v_ref": shape the reference in the trajectory frame, where it is smooth;
         # the rotation into body axes (eq 26) comes after, so that it stays consistent with the measurement
         ref_td = td2_step(ref_td, v_ref, self.ref_r, h, h)
