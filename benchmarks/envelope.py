@@ -7,8 +7,10 @@ or ``--value FILE``:
   speed, whether the plan left the box; Fig. 4 (cases 1-4) and Fig. 6 (100/95/90 % rotor-speed entries) as PNG;
 * an envelope study: ``--states`` (default 200) initial states drawn (seeded) from heights 40-120 m, forward
   speed 0-30 m/s, descent 0-5 m/s, rotor speed 90-100 %, level attitude, no pitch rate; the fraction that lands
-  safely and, for each failure, its reason (the first limit exceeded at touchdown, in the order v_z, v_x, theta,
-  q; or the plan's termination: left the box, time limit);
+  safely and, for each failure, its reason (``autorot.planning.repair.failure_reason``: the first limit exceeded
+  at touchdown, in the order v_z, v_x, theta, q; a touchdown state outside the box; or the plan's termination:
+  left the box, time limit), for the greedy plans and after the planner's rollout repair of those that do not
+  land (the same run: a plan with ``repair`` set is a repaired greedy plan), with the repairs' plan times;
 * Fig. 3 (convergence history of the value function's solve).
 
 Run: python benchmarks/envelope.py [--value FILE] [--states 200] [--seed 0] [--figures docs]
@@ -29,29 +31,16 @@ import numpy as np
 
 from autorot.dp import Problem
 from autorot.io import default_value, load_value, write_text_atomic
-from autorot.model import State
 from autorot.planning.cases import CASES, case_state
 from autorot.planning.planner import plan
-from autorot.planning.rollout import Termination
+from autorot.planning.repair import failure_reason
 
 ENVELOPE = {"height_m": (40.0, 120.0), "vx_mps": (0.0, 30.0), "vz_mps": (0.0, 5.0), "rotor_pct": (90.0, 100.0)}
 
 
-def failure_reason(result, problem: Problem) -> str | None:
-    """None for a safe landing, else the first limit exceeded at touchdown or the plan's termination."""
-    if result.landed_safely:
-        return None
-    tr = result.trajectory
-    if tr.termination is not Termination.TOUCHDOWN:
-        return tr.termination.value
-    x = tr.x[-1]
-    if x[State.VZ] > problem.landing_vz_max:
-        return "v_z"
-    if abs(x[State.VX]) > problem.landing_vx_max:
-        return "v_x"
-    if abs(x[State.THETA]) > problem.landing_theta_max:
-        return "theta"
-    return "q"
+def greedy_failure(result) -> str | None:
+    """Why the greedy plan (before any repair) did not land; None if it did."""
+    return None if result.repair is None else result.repair.greedy_reason
 
 
 def envelope_states(n: int, seed: int, omega0: float) -> np.ndarray:
@@ -84,7 +73,8 @@ def main() -> None:
         r = plan(case_state(name, problem.model.vehicle), problem, policy)
         d = r.to_dict()
         keys = ("landed_safely", "touchdown", "min_rotor_pct", "termination", "cost", "plan_time_s")
-        cases[name] = {k: d[k] for k in keys} | {"failure": failure_reason(r, problem)}
+        cases[name] = {k: d[k] for k in keys} | {"failure": failure_reason(r.trajectory, problem),
+                                                     "greedy_failure": greedy_failure(r)}
         td = d["touchdown"] or {}
         print(f"case {name:5s} {'SAFE' if d['landed_safely'] else 'unsafe':6s} {d['termination']:10s} "
               f"v_z {td.get('vz_mps', math.nan):6.2f} v_x {td.get('vx_mps', math.nan):6.2f} "
@@ -93,6 +83,8 @@ def main() -> None:
 
     x0s = envelope_states(args.states, args.seed, omega0)
     reasons: Counter[str] = Counter()
+    greedy_reasons: Counter[str] = Counter()
+    repair_s = []
     rows = []
     try:
         from tqdm import tqdm
@@ -102,11 +94,15 @@ def main() -> None:
         it = x0s
     for x0 in it:
         r = plan(x0, problem, policy)
-        why = failure_reason(r, problem)
+        why = failure_reason(r.trajectory, problem)
         reasons[why or "safe"] += 1
+        greedy_reasons[greedy_failure(r) or "safe"] += 1
+        if r.repair is not None:
+            repair_s.append(r.plan_time_s)
         rows.append({"height_m": float(-x0[0]), "vx_mps": float(x0[1]), "vz_mps": float(x0[2]),
                      "rotor_pct": float(100 * x0[5] / omega0), "landed_safely": r.landed_safely,
-                     "failure": why})  # fmt: skip
+                     "failure": why, "greedy_failure": greedy_failure(r),
+                     "plan_time_s": r.plan_time_s})  # fmt: skip
     safe = reasons["safe"]
     summary = {
         "value_spec": vf.spec.__dict__ | {"levels": list(vf.spec.levels)},
@@ -119,10 +115,20 @@ def main() -> None:
         "seed": args.seed,
         "safe_fraction": safe / args.states,
         "failures": {k: v for k, v in reasons.items() if k != "safe"},
+        "greedy_safe_fraction": greedy_reasons["safe"] / args.states,
+        "greedy_failures": {k: v for k, v in greedy_reasons.items() if k != "safe"},
+        "repair_attempts": len(repair_s),
+        "repair_plan_time_s_median": float(np.median(repair_s)) if repair_s else None,
+        "repair_plan_time_s_max": float(np.max(repair_s)) if repair_s else None,
         "rows": rows,
     }
-    print(f"envelope: {safe}/{args.states} safe ({100 * safe / args.states:.1f} %); failures "
-          f"{dict(summary['failures'])}", file=sys.stderr)  # fmt: skip
+    print(f"envelope, greedy plans: {greedy_reasons['safe']}/{args.states} land; failures "
+          f"{dict(summary['greedy_failures'])}", file=sys.stderr)  # fmt: skip
+    print(f"envelope, after the rollout repair: {safe}/{args.states} safe ({100 * safe / args.states:.1f} %); "
+          f"failures {dict(summary['failures'])}", file=sys.stderr)  # fmt: skip
+    if repair_s:
+        print(f"repair attempts {len(repair_s)}: plan time median {np.median(repair_s):.2f} s, max "
+              f"{np.max(repair_s):.2f} s", file=sys.stderr)  # fmt: skip
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.out, json.dumps(summary, indent=1))
     if args.figures:

@@ -374,6 +374,14 @@ def _cmd_plan(args: argparse.Namespace) -> None:
         if r["predicted_cost"] is not None:
             line += f" (the value function predicted {r['predicted_cost']:.1f})"
         lines.append(line)
+        rep = r["repair"]
+        if rep is not None:
+            lines.append(f"  the greedy plan did not land ({rep['greedy_message']}, cost {rep['greedy_cost']:.1f}); "
+                         + (f"repaired from t = {rep['branch_t_s']:.2f} s, holding collective "
+                            f"{rep['held_control_deg'][0]:.1f} deg, cyclic {rep['held_control_deg'][1]:.1f} deg "
+                            f"for {rep['hold_s']:.2f} s, then greedy" if rep["branch_t_s"] is not None
+                            else "no repair found")
+                         + f" ({rep['continuations']} continuations flown)")  # fmt: skip
         return "\n".join(lines)
 
     _emit(r, args.json, human)

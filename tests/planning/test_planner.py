@@ -80,18 +80,21 @@ def test_plan_cli(capsys, tmp_path, value):
     assert code == 2 and err.count("\n") == 1
 
 
-# the paper starts the packaged value lands safely (README, "the first safe landings"); 2 touches down at
-# v_x 3.3 m/s, 4 and 6b reach the rotor-speed floor just above the ground
+# the paper starts the packaged value's greedy plans land safely (README, "the first safe landings"); 2 touches
+# down at v_x 3.3 m/s, 4 and 6b reach the rotor-speed floor just above the ground (all three are repaired:
+# test_repair.py)
 PACKAGED_LANDS = ("1", "3", "6a", "6c", "6dof")
 
 
 def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():
-    """Safe touchdowns by eqs 21/28 from the shipped value (the exact DP on the landing grid, rank 120)."""
+    """Safe touchdowns by eqs 21/28 of the greedy plans of the shipped value (the exact DP on the landing grid,
+    rank 120), without the rollout repair."""
     from autorot.io import PACKAGED_VALUE, load_value
 
     policy = load_value(PACKAGED_VALUE, PROBLEM).policy(PROBLEM)
     for name in CASES:
-        res = plan(case_state(name, PROBLEM.model.vehicle), PROBLEM, policy)
+        res = plan(case_state(name, PROBLEM.model.vehicle), PROBLEM, policy, repair_with=None)
+        assert res.repair is None
         if name in PACKAGED_LANDS:
             td = res.trajectory.x[-1]
             assert res.landed_safely, (name, res.touchdown(), res.trajectory.message)

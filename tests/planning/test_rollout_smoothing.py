@@ -7,6 +7,7 @@ from autorot.model import ModelParams, State
 from autorot.model.integrate import rk4_step
 from autorot.model.trim import trim_autorotation
 from autorot.planning import Termination, rollout, trajectory_from_rollout
+from autorot.planning.rollout import rollout_batch
 
 P = ModelParams()
 
@@ -38,6 +39,34 @@ def test_time_limit_and_box_exit_are_reported():
     hi = np.array([0.0, 30.0, 25.0, 0.6, 0.5, 100.0])
     r = rollout(x0, lambda x: u + np.radians([0.0, -3.0]), P, box=(lo, hi))
     assert r.termination is Termination.LEFT_BOX and ("VX" in r.message or "THETA" in r.message)
+
+
+def _feedback(x):
+    """A state feedback (batched): collective up as the height goes, cyclic against the pitch."""
+    x = np.asarray(x)
+    return np.stack([np.radians(2.0) + 0.02 * (10.0 + x[..., State.Z]).clip(-10, 0) * -1.0,
+                     -0.5 * x[..., State.THETA]], axis=-1)  # fmt: skip
+
+
+def test_lock_step_batch_is_the_single_rollout_row_by_row():
+    """Touchdown, box exit and time limit in one batch, each run bit for bit the single rollout's."""
+    starts = [_autorotation_start(h)[0] for h in (30.0, 12.0, 80.0)]
+    starts[1][State.THETA] = 0.55  # leaves the pitch box below
+    lo = np.array([-120.0, -5.0, -5.0, -0.6, -0.5, 0.0])
+    hi = np.array([0.0, 30.0, 25.0, 0.6, 0.5, 100.0])
+    runs = rollout_batch(np.array(starts), _feedback, P, dt=0.05, t_max=5.0, box=(lo, hi))
+    assert [r.termination for r in runs] != [runs[0].termination] * 3  # not all the same ending
+    for x0, r in zip(starts, runs, strict=True):
+        one = rollout(x0, lambda x: _feedback(x[None])[0], P, dt=0.05, t_max=5.0, box=(lo, hi))
+        assert one.termination is r.termination and one.message == r.message
+        assert np.array_equal(one.t, r.t) and np.array_equal(one.x, r.x) and np.array_equal(one.u, r.u)
+    # held first moves: the first steps use them, then the policy
+    held = np.radians([[10.0, 0.0], [0.0, 2.0], [5.0, -1.0]])
+    runs = rollout_batch(np.array(starts), _feedback, P, dt=0.05, t_max=5.0, first=held, first_steps=3)
+    for r, h in zip(runs, held, strict=True):
+        k = min(3, len(r.u))
+        assert np.array_equal(r.u[:k], np.broadcast_to(h, (k, 2)))
+        assert len(r.u) <= 3 or np.allclose(r.u[3], _feedback(r.x[3][None])[0], rtol=0, atol=0)
 
 
 def test_hermite_reference_interpolates_the_knots_with_their_derivatives():

@@ -39,6 +39,7 @@ from ..ft import FunctionTrain
 from ..model import State
 from ..model.integrate import rk4_step
 from ..model.trim import TrimResult, trim_level
+from ..planning.repair import RolloutRepair
 
 __all__ = [
     "DirectClassifier",
@@ -357,11 +358,16 @@ class FTDPClassifier(_EntryClassifier):
         The planner's step and time limit, s (also the delay's RK4 step).
     batch : bool
         Lock-step batch rollouts (default) or one :func:`plan` per point.
+    repair : RolloutRepair, optional
+        The planner's rollout repair of greedy plans that do not land (:mod:`autorot.planning.repair`; what
+        ``autorot plan`` does), one point at a time; None (the default): the greedy plans alone, which is
+        what the 60 s budget of a 30 x 30 diagram allows (README, H-V diagram: both measured).
     """
 
     value: FunctionTrain
     t_max: float = 40.0
     batch: bool = True
+    repair: RolloutRepair | None = None
 
     def outcomes(self, x0: np.ndarray) -> np.ndarray:
         return self.plan_outcomes(x0)[0]
@@ -371,34 +377,26 @@ class FTDPClassifier(_EntryClassifier):
         from ..planning.planner import plan
 
         if not self.batch:
-            plans = [plan(x, self.problem, self.value, dt=self.dt, t_max=self.t_max) for x in x0]
+            plans = [plan(x, self.problem, self.value, dt=self.dt, t_max=self.t_max, repair_with=self.repair)
+                     for x in x0]  # fmt: skip
             return np.array([r.landed_safely for r in plans], dtype=bool), np.array([r.trajectory.x[-1] for r in plans])
+        from ..planning.planner import trajectory_cost
         from ..planning.policy import ValuePolicy
-        from ..planning.rollout import _touchdown_in_step  # the planner's own touchdown location
+        from ..planning.repair import lands, repair
+        from ..planning.rollout import Termination, rollout_batch
 
         policy = self.value if isinstance(self.value, ValuePolicy) else ValuePolicy(self.problem, self.value)
-        model = self.problem.model
-        lo, hi = self.problem.state_lower, self.problem.state_upper
-        x = np.array(x0, dtype=float)
-        active = np.ones(len(x), dtype=bool)
-        safe = np.zeros(len(x), dtype=bool)
-        for _ in range(int(np.ceil(self.t_max / self.dt))):  # as rollout: n_max steps, then the time limit
-            idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            u = np.asarray(policy(x[idx]), dtype=float)
-            x_new = rk4_step(x[idx], u, self.dt, model)
-            down = x_new[:, State.Z] >= 0.0
-            for j in np.flatnonzero(down):
-                _, x_td = _touchdown_in_step(x[idx[j]], u[j], self.dt, model)
-                safe[idx[j]] = bool(self.problem.is_safe_landing(x_td))
-                x[idx[j]] = x_td
-            active[idx[down]] = False
-            keep = ~down
-            x[idx[keep]] = x_new[keep]
-            left = np.any((x_new < lo) | (x_new > hi), axis=1) & keep
-            active[idx[left]] = False  # left the box: the planner's verdict is "not safe"
-        return safe, x
+        box = (self.problem.state_lower, self.problem.state_upper)
+        runs = rollout_batch(np.asarray(x0, dtype=float), policy, self.problem.model, dt=self.dt, t_max=self.t_max,
+                             box=box)  # fmt: skip
+        if self.repair is not None:  # as plan(): a greedy run that does not land is repaired, one by one
+            runs = [r if lands(r, self.problem) else repair(r, policy, self.problem,
+                                                             lambda run: trajectory_cost(run, self.problem),
+                                                             self.repair, dt=self.dt, t_max=self.t_max)[0]
+                    for r in runs]  # fmt: skip
+        safe = np.array([r.termination is Termination.TOUCHDOWN and bool(self.problem.is_safe_landing(r.x[-1]))
+                         for r in runs], dtype=bool)  # fmt: skip
+        return safe, np.array([r.x[-1] for r in runs])
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -13,7 +13,8 @@ from ..dp.semilag import SemiLagrangian
 from ..ft import FunctionTrain
 from ..model import State
 from .policy import ValuePolicy
-from .rollout import Termination, rollout
+from .repair import RepairReport, RolloutRepair, lands, repair
+from .rollout import Rollout, Termination, rollout
 from .trajectory import Trajectory, trajectory_from_rollout
 
 __all__ = ["PlanResult", "check_initial_state", "plan", "trajectory_cost"]
@@ -41,7 +42,7 @@ def check_initial_state(x0: np.ndarray, problem: Problem) -> np.ndarray:
     return x0
 
 
-def trajectory_cost(traj: Trajectory, problem: Problem) -> float:
+def trajectory_cost(traj: Trajectory | Rollout, problem: Problem) -> float:
     """J of planner.md sec. 1 along a trajectory: trapezoid integral of e^{-beta t} g, plus e^{-beta tau} psi."""
     xn = problem.normalize(traj.x)
     un = problem.normalize_control(traj.u)
@@ -72,6 +73,7 @@ class PlanResult:
     plan_time_s: float
     rotor_speed_nominal: float
     predicted_cost: float = math.nan
+    repair: RepairReport | None = None  # set when the greedy plan did not land and a repair was tried
 
     @property
     def min_rotor_pct(self) -> float:
@@ -106,6 +108,7 @@ class PlanResult:
             "trajectory_points": int(len(self.trajectory.t)),
             "termination": self.trajectory.termination.value,
             "message": self.trajectory.message,
+            "repair": None if self.repair is None else self.repair.to_dict(),
         }
 
 
@@ -118,16 +121,26 @@ def plan(
     t_max: float = 40.0,
     n_points: int = 20,
     scheme: SemiLagrangian | None = None,
+    repair_with: RolloutRepair | None = RolloutRepair(),  # noqa: B008 (frozen)
 ) -> PlanResult:
-    """Greedy landing trajectory from the SI state ``x0`` under ``value``'s implicit policy (planner.md sec. 5)."""
+    """Greedy landing trajectory from the SI state ``x0`` under ``value``'s implicit policy (planner.md sec. 5).
+
+    A greedy plan that does not land (:func:`~autorot.planning.repair.lands`: safe by eqs 21/28 and inside the
+    box throughout) is repaired by the rollout algorithm (:mod:`autorot.planning.repair`) unless
+    ``repair_with`` is None; ``PlanResult.repair`` says what was done, and ``plan_time_s`` includes it.
+    """
     x0 = check_initial_state(x0, problem)
     policy = value if isinstance(value, ValuePolicy) else ValuePolicy(problem, value, scheme=scheme)
     t0 = time.perf_counter()
     r = rollout(x0, policy, problem.model, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
+    report = None
+    if repair_with is not None and not lands(r, problem):
+        r, report = repair(r, policy, problem, lambda run: trajectory_cost(run, problem), repair_with, dt=dt,
+                           t_max=t_max)  # fmt: skip
     traj = trajectory_from_rollout(r, n_points)
     elapsed = time.perf_counter() - t0
     safe = r.termination is Termination.TOUCHDOWN and bool(problem.is_safe_landing(r.x[-1]))
     predicted = float(policy.value.evaluate(problem.normalize(x0)[None, :])[0])
     return PlanResult(trajectory=traj, landed_safely=safe, cost=trajectory_cost(traj, problem), plan_time_s=elapsed,
-                      rotor_speed_nominal=problem.model.vehicle.rotor_speed_nominal,
-                      predicted_cost=predicted)  # fmt: skip
+                      rotor_speed_nominal=problem.model.vehicle.rotor_speed_nominal, predicted_cost=predicted,
+                      repair=report)  # fmt: skip

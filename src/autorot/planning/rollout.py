@@ -16,7 +16,7 @@ import numpy as np
 from ..model import ModelParams, State
 from ..model.integrate import rk4_step
 
-__all__ = ["Rollout", "Termination", "rollout"]
+__all__ = ["Rollout", "Termination", "rollout", "rollout_batch"]
 
 _TOUCHDOWN_TOL = 1e-9  # m: |z| at the located touchdown
 
@@ -76,41 +76,78 @@ def rollout(
     box : (lo, hi), optional
         State box; leaving it ends the run with ``Termination.LEFT_BOX`` (the ground face z = 0 excepted).
     """
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (6,):
+        raise ValueError(f"x0 has shape {x0.shape}: one state of 6 values expected (rollout_batch for several)")
+    return rollout_batch(x0[None, :], lambda x: np.asarray(policy(x[0]), dtype=float)[None, :], params, dt=dt,
+                         t_max=t_max, box=box)[0]  # fmt: skip
+
+
+def rollout_batch(
+    x0: np.ndarray,
+    policy: Callable[[np.ndarray], np.ndarray],
+    params: ModelParams,
+    *,
+    dt: float = 0.05,
+    t_max: float = 40.0,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
+    first: np.ndarray | None = None,
+    first_steps: int = 0,
+) -> list[Rollout]:
+    """:func:`rollout` from each row of ``x0`` (n, 6), in lock step: ``policy`` maps the states still flying
+    (k, 6) to their controls (k, 2) in one call, so a batched policy (``ValuePolicy``) is asked once per step.
+    Each run is the one :func:`rollout` would fly from its row alone.
+
+    ``first`` (n, 2): SI controls held by each run for its first ``first_steps`` steps instead of the
+    policy's (the rollout repair's first moves).
+    """
     if not (dt > 0.0 and t_max > 0.0):
         raise ValueError(f"dt = {dt} s and t_max = {t_max} s must be positive")
-    x0 = np.asarray(x0, dtype=float)
-    if x0[State.Z] > 0.0:
-        raise ValueError(f"z = {x0[State.Z]} m: the initial state must be at or above the ground (z <= 0)")
+    x = np.array(x0, dtype=float, ndmin=2)
+    n = x.shape[0]
+    if x.shape[1] != 6:
+        raise ValueError(f"x0 has shape {x.shape}: states of 6 values expected")
+    if np.any(x[:, State.Z] > 0.0):
+        z = x[np.argmax(x[:, State.Z] > 0.0), State.Z]
+        raise ValueError(f"z = {z} m: the initial state must be at or above the ground (z <= 0)")
+    held = None if first is None or first_steps <= 0 else np.asarray(first, dtype=float).reshape(n, 2)
     n_max = int(np.ceil(t_max / dt))
-    ts, xs, us = [0.0], [x0], []
-    x = x0
+    xs = np.empty((n_max + 1, n, 6))
+    us = np.empty((n_max, n, 2))
+    xs[0] = x
+    end: list[Rollout | None] = [None] * n
+    active = np.arange(n)
     for i in range(n_max):
-        u = np.asarray(policy(x), dtype=float)
-        x_next = rk4_step(x, u, dt, params)
-        if x_next[State.Z] >= 0.0:
-            s, x_td = _touchdown_in_step(x, u, dt, params)
-            ts.append(i * dt + s)
-            xs.append(x_td)
-            us.append(u)
-            return Rollout(t=np.array(ts), x=np.array(xs), u=np.array(us), termination=Termination.TOUCHDOWN,
-                           message=f"touchdown at t = {ts[-1]:.3f} s")  # fmt: skip
-        ts.append((i + 1) * dt)
-        xs.append(x_next)
-        us.append(u)
-        x = x_next
-        if box is not None and (np.any(x < box[0]) or np.any(x > box[1])):
-            bad = int(np.argmax((x < box[0]) | (x > box[1])))
-            return Rollout(
-                t=np.array(ts),
-                x=np.array(xs),
-                u=np.array(us),
-                termination=Termination.LEFT_BOX,
-                message=f"left the state box in {State(bad).name} = {x[bad]:.4g} at t = {ts[-1]:.2f} s",
-            )
-    return Rollout(
-        t=np.array(ts),
-        x=np.array(xs),
-        u=np.array(us),
-        termination=Termination.TIME_LIMIT,
-        message=f"still airborne at the time limit t_max = {t_max} s (height {-x[State.Z]:.1f} m)",
-    )
+        xa = xs[i, active]
+        u = held[active] if held is not None and i < first_steps else np.asarray(policy(xa), dtype=float)
+        x_next = rk4_step(xa, u, dt, params)
+        us[i, active] = u
+        xs[i + 1, active] = x_next
+        down = x_next[:, State.Z] >= 0.0
+        out = np.zeros(len(active), dtype=bool)
+        if box is not None:
+            out = ~down & np.any((x_next < box[0]) | (x_next > box[1]), axis=1)
+        for j in np.flatnonzero(down | out):
+            r = int(active[j])
+            t = dt * np.arange(i + 2)
+            if down[j]:
+                s, x_td = _touchdown_in_step(xa[j], u[j], dt, params)
+                t[-1] = i * dt + s
+                xr = np.concatenate([xs[: i + 1, r], x_td[None, :]])
+                end[r] = Rollout(t=t, x=xr, u=us[: i + 1, r].copy(), termination=Termination.TOUCHDOWN,
+                                 message=f"touchdown at t = {t[-1]:.3f} s")  # fmt: skip
+            else:
+                bad = int(np.argmax((x_next[j] < box[0]) | (x_next[j] > box[1])))
+                end[r] = Rollout(t=t, x=xs[: i + 2, r].copy(), u=us[: i + 1, r].copy(),
+                                 termination=Termination.LEFT_BOX,
+                                 message=f"left the state box in {State(bad).name} = {x_next[j, bad]:.4g} at t = "
+                                         f"{t[-1]:.2f} s")  # fmt: skip
+        active = active[~(down | out)]
+        if active.size == 0:
+            break
+    for r in active:
+        end[r] = Rollout(t=dt * np.arange(n_max + 1), x=xs[:, r].copy(), u=us[:, r].copy(),
+                         termination=Termination.TIME_LIMIT,
+                         message=f"still airborne at the time limit t_max = {t_max} s (height "
+                                 f"{-xs[-1, r, State.Z]:.1f} m)")  # fmt: skip
+    return [r for r in end if r is not None]
