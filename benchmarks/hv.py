@@ -1,12 +1,13 @@
 """H-V diagram benchmark: a 30 x 30 (speed x height) grid with bisection, timed (issue 7 asks for <= 60 s).
 
-    python benchmarks/hv.py [--value FILE] [--n 30] [--delay 1.0] [--tol 0.5] [--plot hv.png]
+    python benchmarks/hv.py [--value FILE] [--n 30] [--delay 1.0] [--tol 0.5] [--plot hv.png] [--repair]
     python benchmarks/hv.py --method direct --speeds 0,5,10,15,20,25,30 --heights 2,5,10,20,40,70,110 \
         --tol 2 --workers 2 --plot hv-direct.png   # the direct method's (benchmarks/results/hv-direct.json)
 
 Without --value it uses the cached default value function of the default problem (solved first if absent, as
-``autorot plan`` does). Prints the boundary table and writes benchmarks/results/hv.json (hv-direct.json
-with --method direct).
+``autorot plan`` does). Prints the boundary table and writes benchmarks/results/hv.json (hv-repair.json with
+--repair, the planner's rollout repair of greedy plans that do not land; hv-direct.json with --method direct).
+The greedy control of the lock-step batch runs on numba's threads (all cores unless NUMBA_NUM_THREADS is set).
 """
 
 from __future__ import annotations
@@ -19,13 +20,14 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from autorot.analysis.hv import PLANNERS, hv_diagram  # noqa: E402
 from autorot.cli import _floats_arg, _problem, _value_for  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
+from autorot.planning.repair import RolloutRepair  # noqa: E402
 
 
 def main() -> None:
@@ -37,6 +39,8 @@ def main() -> None:
     ap.add_argument("--plot")
     ap.add_argument("--method", choices=("ftdp", "direct"), default="ftdp")
     ap.add_argument("--workers", type=int, default=1, help="--method direct: solver processes")
+    ap.add_argument("--repair", action="store_true", help="--method ftdp: the planner's rollout repair as well")
+    ap.add_argument("--out", help="results file (default benchmarks/results/hv[-repair|-direct].json)")
     ap.add_argument("--speeds", type=_floats_arg, help="speeds, m/s, comma-separated (default: --n up to the box top)")
     ap.add_argument("--heights", type=_floats_arg, help="coarse heights, m, comma-separated (default: --n from 1 m)")
     args = ap.parse_args()
@@ -50,7 +54,7 @@ def main() -> None:
         heights = np.array(args.heights)
     t0 = time.perf_counter()
     res = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
-                     method=args.method, workers=args.workers)
+                     method=args.method, workers=args.workers, repair=RolloutRepair() if args.repair else None)
     wall = time.perf_counter() - t0
     if args.plot:
         from autorot.plotting import plot_hv
@@ -58,7 +62,8 @@ def main() -> None:
         plot_hv(res, args.plot, planner=PLANNERS[args.method])
     d = res.to_dict()
     counts = {v: sum(row.count(v) for row in d["verdicts"]) for v in ("safe", "unsafe", "outside_box")}
-    summary = {"method": args.method, "grid": [len(speeds), len(heights)], "delay_s": args.delay, "tol_m": args.tol,
+    summary = {"method": args.method, "repair": args.repair, "numba_threads": numba.get_num_threads(),
+               "grid": [len(speeds), len(heights)], "delay_s": args.delay, "tol_m": args.tol,
                "wall_time_s": wall,
                "evaluations": d["evaluations"], "verdict_counts": counts, "knee_speed_mps": d["knee_speed_mps"],
                "speeds_mps": d["speeds_mps"], "low_boundary_m": d["low_boundary_m"],
@@ -71,7 +76,8 @@ def main() -> None:
     for v, lo, hi in zip(d["speeds_mps"], d["low_boundary_m"], d["high_boundary_m"], strict=True):
         sys.stdout.write(f"  {v:5.1f} m/s  low {lo if lo is None else round(lo, 1)}  high "
                          f"{hi if hi is None else round(hi, 1)}\n")  # fmt: skip
-    out = Path(__file__).parent / "results" / ("hv.json" if args.method == "ftdp" else "hv-direct.json")
+    stem = "hv-direct" if args.method == "direct" else ("hv-repair" if args.repair else "hv")
+    out = Path(args.out) if args.out else Path(__file__).parent / "results" / f"{stem}.json"
     write_text_atomic(out, json.dumps(summary, indent=1) + "\n")
 
 

@@ -1,11 +1,14 @@
 """Planner speed: median time per trajectory over the seven paper cases, compiled vs numpy greedy control.
 
-Per case, with the value function already loaded: ``plan`` (greedy semi-Lagrangian control every 0.05 s, RK4,
-touchdown location, Hermite smoothing, verdict and cost) with the compiled greedy control
+Per case, with the value function already loaded: the greedy ``plan`` (``repair_with=None``: greedy
+semi-Lagrangian control every 0.05 s, RK4, touchdown location, Hermite smoothing, verdict and cost) with the
+compiled greedy control
 (:mod:`autorot.planning._fast_policy`, its default reader: dense up to 2^24 grid nodes), the same kernel reading
 the train's cores (``reader="train"``), and the numpy reference path (``ValuePolicy(..., compiled=False)``), and,
 in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``): the
-floor the model's right-hand side sets. Reported: the median over the cases of each case's median time, the
+floor the model's right-hand side sets; and the planner's default, the greedy plan with the rollout repair
+of a plan that does not land (:mod:`autorot.planning.repair`; its continuations fly in lock-step batches on
+numba's threads). Reported: the median over the cases of each case's median time, the
 ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
 compiled policy and its first call in this process, from numba's disk cache if present, and the same in a
 subprocess with an empty cache).
@@ -30,8 +33,8 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from autorot.dp import Problem  # noqa: E402
@@ -141,20 +144,26 @@ def main() -> None:
     u_fixed = problem.denormalize_control(0.5 * (np.asarray(problem.control_lower) + np.asarray(problem.control_upper)))
     for case in PAPER_CASES:
         x0 = case_state(case, problem.model.vehicle)
-        t_fast, res = timed(lambda x0=x0: plan(x0, problem, fast), args.repeats)
+        t_fast, res = timed(lambda x0=x0: plan(x0, problem, fast, repair_with=None), args.repeats)
         steps = len(res.trajectory.u)
-        t_train, res_train = timed(lambda x0=x0: plan(x0, problem, by_train), args.repeats)
-        t_slow, res_slow = timed(lambda x0=x0: plan(x0, problem, slow), args.numpy_repeats)
+        t_train, res_train = timed(lambda x0=x0: plan(x0, problem, by_train, repair_with=None), args.repeats)
+        t_slow, res_slow = timed(lambda x0=x0: plan(x0, problem, slow, repair_with=None), args.numpy_repeats)
+        t_default, res_default = timed(lambda x0=x0: plan(x0, problem, fast), args.repeats)
         t_bare, _ = timed(lambda x0=x0, n=steps: simulate(x0, u_fixed, 0.05, 0.05 * n, problem.model), args.repeats)
         xs = problem.normalize(res.trajectory.x[:-1])
         before = fast.drift_evaluations
-        t_policy, _ = timed(lambda xs=xs: fast.normalized(xs), args.repeats)  # the greedy control alone
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)  # the greedy control alone, on one thread as inside a plan
+        t_policy, _ = timed(lambda xs=xs: fast.normalized(xs), args.repeats)
+        numba.set_num_threads(threads)
         drifts_per_step = (fast.drift_evaluations - before) / (args.repeats * steps)
         diff = _state_difference(res, res_slow)
         diff_train = _state_difference(res, res_train)
         rows.append({
             "case": case, "steps": steps, "termination": res.trajectory.termination.value,
-            "landed_safely": res.landed_safely, "compiled_ms": 1e3 * t_fast, "train_reader_ms": 1e3 * t_train,
+            "landed_safely": res.landed_safely, "compiled_ms": 1e3 * t_fast,
+            "repaired": res_default.repair is not None, "with_repair_ms": 1e3 * t_default,
+            "with_repair_landed_safely": res_default.landed_safely, "train_reader_ms": 1e3 * t_train,
             "numpy_ms": 1e3 * t_slow, "train_reader_over_compiled": t_train / t_fast,
             "bare_rk4_ms": 1e3 * t_bare, "policy_ms": 1e3 * t_policy, "policy_us_per_step": 1e6 * t_policy / steps,
             "compiled_over_bare_rk4": t_fast / t_bare, "numpy_over_compiled": t_slow / t_fast,
@@ -165,13 +174,19 @@ def main() -> None:
         sys.stderr.write(f"case {case:3s} {steps:4d} steps  compiled {r['compiled_ms']:8.1f} ms  train reader "
                          f"{r['train_reader_ms']:8.1f} ms  numpy "
                          f"{r['numpy_ms']:8.1f} ms  bare RK4 {r['bare_rk4_ms']:6.1f} ms  policy "
-                         f"{r['policy_us_per_step']:6.0f} us/step  diff {diff:.1e}\n")  # fmt: skip
+                         f"{r['policy_us_per_step']:6.0f} us/step  diff {diff:.1e}  with repair "
+                         f"{r['with_repair_ms']:8.1f} ms{' (repaired)' if r['repaired'] else ''}\n")  # fmt: skip
 
     def med(key: str) -> float:
         return statistics.median(r[key] for r in rows)
 
     summary = {
         "median_compiled_ms": med("compiled_ms"),
+        "median_with_repair_ms": med("with_repair_ms"),
+        "repaired_cases": [r["case"] for r in rows if r["repaired"]],
+        "repaired_ms": [r["with_repair_ms"] for r in rows if r["repaired"]],
+        "with_repair_landed_safely": sum(r["with_repair_landed_safely"] for r in rows),
+        "numba_threads": numba.get_num_threads(),
         "reader": fast._fast.reader,
         "median_train_reader_ms": med("train_reader_ms"),
         "train_reader_over_compiled": med("train_reader_over_compiled"),
@@ -198,7 +213,7 @@ def main() -> None:
         print(f"{r['case']:5s} {r['steps']:5d} {r['compiled_ms']:12.2f} {r['numpy_ms']:10.1f} {r['bare_rk4_ms']:12.2f} "
               f"{r['compiled_over_bare_rk4']:7.1f}")  # fmt: skip
     for k, v in summary.items():
-        print(f"{k:34s} {v if isinstance(v, bool | str) or v is None else f'{v:.4g}'}")
+        print(f"{k:34s} {v if isinstance(v, bool | str | list) or v is None else f'{v:.4g}'}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out, json.dumps({"meta": meta, "summary": summary, "rows": rows}, indent=2) + "\n")

@@ -579,8 +579,13 @@ def _cmd_hv(args: argparse.Namespace) -> None:
     if args.method == "direct":
         _require_casadi("autorot hv: --method direct")
     value = _value_for(problem, args.value) if args.method == "ftdp" else None
+    if args.repair and args.method != "ftdp":
+        raise UserError("autorot hv: --repair is the FT-DP planner's (--method ftdp)")
+    from .planning.repair import RolloutRepair
+
     result = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
-                        method=args.method, workers=args.workers)  # fmt: skip
+                        method=args.method, workers=args.workers,
+                        repair=RolloutRepair() if args.repair else None)  # fmt: skip
     if args.plot:
         from .plotting import plot_hv
 
@@ -591,7 +596,9 @@ def _cmd_hv(args: argparse.Namespace) -> None:
         def fmt(x) -> str:
             return "   -  " if x is None else f"{x:6.1f}"
 
-        planner = "the FT-DP plan" if args.method == "ftdp" else "the direct method (IPOPT, certified)"
+        planner = "the direct method (IPOPT, certified)"
+        if args.method == "ftdp":
+            planner = "the FT-DP plan" + (", repaired where it does not land" if args.repair else "")
         lines = [f"H-V diagram ({r['delay_s']:g} s delay, frozen controls, then {planner}), "
                  f"{r['evaluations']} points in {r['compute_time_s']:.1f} s",
                  "  speed (m/s)   low (m)   high (m)"]  # fmt: skip
@@ -623,6 +630,8 @@ def _add_hv(sub) -> None:
                    "planner (default, milliseconds a point) or the direct method (IPOPT, several guesses, seconds a "
                    "point; needs the [direct] extra)")  # fmt: skip
     p.add_argument("--workers", type=_positive_int, default=1, help="--method direct: solver processes (default 1)")
+    p.add_argument("--repair", action="store_true", help="--method ftdp: repair greedy plans that do not land, as "
+                   "autorot plan does (slower: seconds per unsafe point)")  # fmt: skip
     p.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--plot", help="write the H-V chart (PNG)")

@@ -121,6 +121,20 @@ def test_several_starts_a_finer_search_and_a_larger_rank_match_too(rng):
         np.testing.assert_allclose(q_at, q_ref[differ], rtol=RTOL, atol=0.0)
 
 
+def test_threaded_batches_equal_the_serial_kernel_bit_for_bit(rng):
+    """Batches of PARALLEL_MIN_STATES or more go to the threaded kernel; one state at a time, the serial one."""
+    problem = Problem(faces="soft", landing_penalty="exceedance")
+    policy = CompiledSLPolicy(problem, _random_train(problem, seed=5, rank=4, n=6), SemiLagrangian(),
+                              ControlSearch())  # fmt: skip
+    x = _states(problem, rng, n=60)
+    assert len(x) >= _fast_policy.PARALLEL_MIN_STATES
+    q, u, d = policy.bellman(x)
+    rows = [policy.bellman(x[k : k + 1]) for k in range(len(x))]
+    assert np.array_equal(q, np.concatenate([r[0] for r in rows]))
+    assert np.array_equal(u, np.concatenate([r[1] for r in rows]), equal_nan=True)
+    assert d == sum(r[2] for r in rows)
+
+
 def test_the_dense_reader_is_the_trains_multilinear_function_at_random_points(rng):
     # independent of the policy: the kernel's dense read against FunctionTrain.evaluate, in and beyond the box
     problem = Problem()

@@ -493,10 +493,11 @@ def hv_diagram(
     tol_m: float = 0.5,
     method: str = "ftdp",
     workers: int = 1,
+    repair: RolloutRepair | None = None,
 ) -> HVResult:
-    """The H-V diagram by the FT-DP plan (:class:`FTDPClassifier`, ``method="ftdp"``) or by the direct method
-    (:class:`DirectClassifier`, ``"direct"``; ``value`` unused, ``workers`` solver processes) on
-    :func:`hv_boundary`.
+    """The H-V diagram by the FT-DP plan (:class:`FTDPClassifier`, ``method="ftdp"``; ``repair`` its
+    rollout repair, off by default) or by the direct method (:class:`DirectClassifier`, ``"direct"``; ``value``
+    unused, ``workers`` solver processes) on :func:`hv_boundary`.
 
     Defaults: 30 speeds from 0 to the top of the value function's v_x box and 30 heights from 1 m to the
     top of its z box.
@@ -511,7 +512,7 @@ def hv_diagram(
     elif value is None:
         raise ValueError("method 'ftdp' needs a value function")
     else:
-        clf = FTDPClassifier(problem=problem, value=value, delay_s=delay_s)
+        clf = FTDPClassifier(problem=problem, value=value, delay_s=delay_s, repair=repair)
     try:
         return hv_boundary(clf, speeds=speeds, heights=heights, tol_m=tol_m, delay_s=delay_s, messages=clf.why)
     finally:

@@ -86,6 +86,7 @@ _FACES_CODE = {"absorbing": 0, "clamped": 1, "soft": 2}
 # DENSE_MAX_NODES nodes (8 bytes each: 134 MB; the packaged value's 573,300 nodes take 4.6 MB)
 READERS = ("auto", "dense", "train")
 DENSE_MAX_NODES = 2**24
+PARALLEL_MIN_STATES = 4  # batches this large share the states among numba's threads (the repair, the H-V diagram)
 
 # status bits returned by the kernel (the numpy path raises at the same conditions)
 _BAD_INFLOW, _BAD_POINT = 1, 2
@@ -174,7 +175,10 @@ class CompiledSLPolicy:
         self._zoom_t = np.linspace(0.0, 1.0, search.zoom)  # the fractions of ControlSearch.zoom_controls
         self._tables = (self._p, self._fpar, self._ipar, self._nodes, self._node_start, self._cores,
                         self._core_start, self._ranks, self._coarse, self._zoom_t)  # fmt: skip
-        self.bellman(np.empty((0, 6)))  # compile (or load from numba's cache) now, not inside a timed plan
+        # compile (or load from numba's cache) both kernels now, not inside a timed plan
+        self.bellman(np.empty((0, 6)))
+        _greedy_batch_parallel(np.empty((0, 6)), *self._tables, np.empty(0), np.empty((0, 2)),
+                               np.zeros(2, dtype=np.int64))  # fmt: skip
 
     def bellman(self, xn: FloatArray) -> tuple[FloatArray, FloatArray, int]:
         """``(values (n,), controls (n, 2), drift evaluations)`` at normalised states (n, 6), as ``sl_bellman``.
@@ -189,7 +193,8 @@ class CompiledSLPolicy:
         n = x.shape[0]
         out_v, out_u = np.empty(n), np.empty((n, 2))
         status = np.zeros(2, dtype=np.int64)
-        drifts = _greedy_batch(x, *self._tables, out_v, out_u, status)
+        kernel = _greedy_batch_parallel if n >= PARALLEL_MIN_STATES else _greedy_batch
+        drifts = kernel(x, *self._tables, out_v, out_u, status)
         _raise_for(status)
         return out_v, out_u, int(drifts)
 
@@ -567,3 +572,38 @@ def _greedy_batch(xs, p, f, i, nodes, node_start, cores, core_start, ranks, coar
             bad_states += 1
     status[1] = bad_states
     return candidates * (2 if i[_I_HEUN] else 1)
+
+
+@numba.njit(parallel=True, **_JIT)
+def _greedy_batch_parallel(xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, out_v, out_u,
+                           status):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`_greedy_batch` with the states shared among numba's threads (each state's search is the same
+    serial code, so the results are the serial kernel's bit for bit)."""
+    rmax = 1
+    for k in range(ranks.shape[0]):
+        rmax = max(rmax, ranks[k])
+    nc = coarse.shape[0]
+    nz = zoom_t.shape[0]
+    n = xs.shape[0]
+    cand = np.zeros(n, dtype=np.int64)
+    bad_of = np.zeros(n, dtype=np.int64)
+    for r in numba.prange(n):
+        x = xs[r]
+        if x[0] >= 0.0:  # Problem.absorbing: the ground
+            out_v[r] = _terminal(x, f, i[_I_EXCEEDANCE])
+            out_u[r, 0], out_u[r, 1] = np.nan, np.nan
+            continue
+        w = np.empty((6, max(rmax, 6)))
+        best = np.empty((9, max(nc, nz * nz, i[_I_STARTS])))
+        u0, u1, q, k, bad = _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w,
+                                    best)  # fmt: skip
+        out_v[r], out_u[r, 0], out_u[r, 1] = q, u0, u1
+        cand[r] = k
+        bad_of[r] = bad
+    bad_states = 0
+    for r in range(n):
+        if bad_of[r]:
+            status[0] |= bad_of[r]
+            bad_states += 1
+    status[1] = bad_states
+    return cand.sum() * (2 if i[_I_HEUN] else 1)
