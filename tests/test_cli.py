@@ -186,6 +186,7 @@ def test_compare_missing_snopt_is_one_line(capsys):
         (["hv", "--speeds", "5,x"], "'x' is not a number"),
         (["hv", "--heights", "50,10"], "increasing"),
         (["hv", "--method", "direct", "--workers", "0"], "0 must be >= 1"),
+        (["hv", "--method", "direct", "--repair"], "--repair is the FT-DP planner's"),
     ],
 )
 def test_sweep_and_hv_bad_input_is_one_line(capsys, argv, needle):

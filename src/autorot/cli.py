@@ -576,11 +576,11 @@ def _cmd_hv(args: argparse.Namespace) -> None:
     problem = _problem(args.vehicle)
     speeds, heights = check_hv_inputs(problem, speeds=args.speeds, heights=args.heights, delay_s=args.delay,
                                       tol_m=args.tol)  # fmt: skip
+    if args.repair and args.method != "ftdp":
+        raise UserError("autorot hv: --repair is the FT-DP planner's (--method ftdp), not the direct method's")
     if args.method == "direct":
         _require_casadi("autorot hv: --method direct")
     value = _value_for(problem, args.value) if args.method == "ftdp" else None
-    if args.repair and args.method != "ftdp":
-        raise UserError("autorot hv: --repair is the FT-DP planner's (--method ftdp)")
     from .planning.repair import RolloutRepair
 
     result = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,

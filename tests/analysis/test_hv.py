@@ -110,6 +110,23 @@ def test_batch_rollouts_match_the_planner(tiny_value):
     assert batch(heights, speeds) == single(heights, speeds)
 
 
+def test_the_repairing_classifier_is_the_planner_with_its_repair(tiny_value):
+    from autorot.planning.repair import RolloutRepair
+
+    problem, value = tiny_value
+    repair = RolloutRepair(controls_per_axis=2, hold_s=0.5, window_s=1.0)
+    heights, speeds = np.array([10.0, 40.0]), np.array([5.0, 20.0])
+    batch = FTDPClassifier(problem=problem, value=value, delay_s=0.5, repair=repair)
+    single = FTDPClassifier(problem=problem, value=value, delay_s=0.5, batch=False, repair=repair)
+    x, _ = batch.entry_states(heights, speeds)
+    (safe_b, end_b), (safe_s, end_s) = batch.plan_outcomes(x), single.plan_outcomes(x)
+    np.testing.assert_array_equal(safe_b, safe_s)
+    np.testing.assert_allclose(end_b, end_s, rtol=1e-9, atol=1e-9)
+    # never fewer safe points than the greedy plans alone
+    greedy = FTDPClassifier(problem=problem, value=value, delay_s=0.5).plan_outcomes(x)[0]
+    assert np.all(safe_b >= greedy)
+
+
 def test_outside_the_box_is_reported_not_clamped(tiny_value):
     problem, value = tiny_value
     clf = FTDPClassifier(problem=problem, value=value)
