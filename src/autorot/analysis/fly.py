@@ -192,7 +192,7 @@ def plan_and_track(
         from .montecarlo import FTDPPlanner
 
         model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
-        replanner = Replanner(FTDPPlanner(problem=problem, value=value), model, replan_rate_hz)
+        replanner = Replanner(FTDPPlanner(problem=problem, value=value).greedy(), model, replan_rate_hz)
     tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim, replanner=replanner)
     return FlyResult(reference=reference, initial_state=np.asarray(trajectory.x[0], dtype=float),
                      reference_landed_safely=safe3, plan_time_s=t_plan, tracked=tracked)  # fmt: skip

@@ -47,7 +47,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -58,6 +58,7 @@ from ..dp.problem import Problem
 from ..ft import FunctionTrain
 from ..planning import Trajectory
 from ..planning.policy import ValuePolicy
+from ..planning.repair import RolloutRepair
 from ..sim6dof import FrozenControls, HelicopterModel, Mode, Simulator, State, initial_state, trim_level_flight
 from ..sim6dof.rigid_body import quat_to_dcm
 from ..tracking.replan import Replanner, three_dof_state
@@ -347,15 +348,22 @@ class Planner(Protocol):
 
 @dataclass(frozen=True, kw_only=True)
 class FTDPPlanner:
-    """The FT-DP greedy plan (:func:`autorot.planning.planner.plan`) from ``value`` on ``problem``."""
+    """The FT-DP plan (:func:`autorot.planning.planner.plan`) from ``value`` on ``problem``, with the
+    planner's rollout repair of a greedy plan that does not land (``repair``; None: the greedy plan alone)."""
 
     problem: Problem
     value: FunctionTrain | ValuePolicy
+    repair: RolloutRepair | None = RolloutRepair()  # noqa: RUF009 (frozen)
 
     def __call__(self, x: np.ndarray) -> Trajectory:
         from ..planning.planner import plan
 
-        return plan(x, self.problem, self.value).trajectory
+        return plan(x, self.problem, self.value, repair_with=self.repair).trajectory
+
+    def greedy(self) -> FTDPPlanner:
+        """This planner without the repair: the in-flight replanner's (a repair takes ~0.6 s, a greedy plan
+        ~60 ms, README planner speed; a 10 Hz loop has 100 ms)."""
+        return replace(self, repair=None)
 
     def describe(self) -> dict[str, Any]:
         h = hashlib.sha256()
@@ -363,7 +371,8 @@ class FTDPPlanner:
         train = getattr(v, "train", v)  # a TransformedValue holds its train
         for a in train.to_arrays().values():
             h.update(np.ascontiguousarray(a).tobytes())
-        return {"planner": "ftdp", "problem_digest": self.problem.digest, "value_sha256": h.hexdigest()}
+        return {"planner": "ftdp", "problem_digest": self.problem.digest, "value_sha256": h.hexdigest(),
+                "repair": None if self.repair is None else asdict(self.repair)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -447,7 +456,10 @@ class ClosedLoopFlight:
             return RunOutcome(index=run.index, landed_safely=False, cause="plan_error", message=str(exc).split("\n")[0],
                               min_rotor_fraction=min_rotor, wall_time=time.perf_counter() - t_start)  # fmt: skip
         plan_time = time.perf_counter() - t_plan
-        replanner = None if self.replan_rate_hz is None else Replanner(self.planner, model, self.replan_rate_hz)
+        replanner = None
+        if self.replan_rate_hz is not None:
+            greedy = self.planner.greedy() if isinstance(self.planner, FTDPPlanner) else self.planner
+            replanner = Replanner(greedy, model, self.replan_rate_hz)
         try:
             res = track(trajectory, vehicle, model=model, trim=trim, x0=x, wind=run.wind.shifted(run.delay),
                         extra_time_s=self.extra_time_s, safe=self.limits, replanner=replanner)  # fmt: skip

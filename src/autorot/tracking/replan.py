@@ -10,8 +10,10 @@ tracking differentiators and the observers keep their states, so the switch is b
 A new plan is adopted only if it ends in a touchdown (a plan that leaves the value function's box or runs out of
 time is no landing); otherwise, or if the planner refuses the state (outside the box: one ``ValueError`` line), the
 current reference is kept and the refusal counted. What the planner costs is measured and reported
-(:class:`ReplanLog`): the FT-DP planner's ~50 ms per plan (README, planner speed) is below the 100 ms of a 10 Hz
-cycle, so the rate is real-time feasible on this machine.
+(:class:`ReplanLog`): the FT-DP planner's ~60 ms per greedy plan (README, planner speed) is below the 100 ms of a
+10 Hz cycle, so the rate is real-time feasible on this machine. That is the greedy plan alone: the callers
+(``plan_and_track``, ``ClosedLoopFlight``) replan with ``FTDPPlanner.greedy()``, without the planner's rollout
+repair (~0.6 s median); the flight's first plan, made before the loop closes, is repaired.
 """
 
 from __future__ import annotations

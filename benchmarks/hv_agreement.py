@@ -1,0 +1,72 @@
+"""H-V verdicts of the FT-DP planner against the direct method's on the direct method's coarse points (issue 7).
+
+Reads the direct method's diagram (benchmarks/results/hv-direct.json, from ``benchmarks/hv.py --method direct``:
+IPOPT from up to 4 initial guesses per point, a point safe when a certified solution lands), classifies the same
+(height, speed) points with the same entry (power-on level trim, engine failure, the same frozen-control delay)
+by the FT-DP planner, greedy and with its rollout repair, and prints the agreement table.
+
+    python benchmarks/hv_agreement.py [--value FILE] [--direct benchmarks/results/hv-direct.json]
+
+Writes benchmarks/results/hv-agreement.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from autorot.analysis.hv import FTDPClassifier, Verdict
+from autorot.cli import _problem, _value_for
+from autorot.io import write_text_atomic
+from autorot.planning.repair import RolloutRepair
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
+    ap.add_argument("--direct", default=str(RESULTS / "hv-direct.json"), help="the direct method's diagram")
+    ap.add_argument("--out", default=str(RESULTS / "hv-agreement.json"))
+    args = ap.parse_args()
+    direct = json.loads(Path(args.direct).read_text())
+    problem = _problem("s58")
+    if direct["problem_digest"] != problem.digest:
+        sys.stderr.write(f"note: {args.direct} was made for problem {direct['problem_digest'][:16]}, this is "
+                         f"{problem.digest[:16]} (the direct method's limits are its own options)\n")  # fmt: skip
+    value = _value_for(problem, args.value)
+    speeds, heights = np.array(direct["speeds_mps"]), np.array(direct["heights_m"])
+    vv, hh = np.meshgrid(speeds, heights, indexing="ij")  # verdicts[speed][height], as hv-direct.json
+    ref = np.array(direct["verdicts"])
+    out = {"direct": args.direct, "delay_s": direct["delay_s"], "speeds_mps": speeds.tolist(),
+           "heights_m": heights.tolist(), "direct_verdicts": ref.tolist()}  # fmt: skip
+    for name, repair in (("greedy", None), ("repaired", RolloutRepair())):
+        clf = FTDPClassifier(problem=problem, value=value, delay_s=direct["delay_s"], repair=repair)
+        t0 = time.perf_counter()
+        got = np.array([v.value for v in clf(hh.ravel(), vv.ravel())]).reshape(ref.shape)
+        wall = time.perf_counter() - t0
+        both = (got != Verdict.OUTSIDE.value) & (ref != Verdict.OUTSIDE.value)
+        agree = int(np.sum((got == ref) & both))
+        out[name] = {"verdicts": got.tolist(), "agree": agree, "compared": int(both.sum()), "wall_time_s": wall,
+                     "dp_safe_direct_unsafe": int(np.sum((got == "safe") & (ref == "unsafe"))),
+                     "dp_unsafe_direct_safe": int(np.sum((got == "unsafe") & (ref == "safe")))}  # fmt: skip
+        r = out[name]
+        print(f"FT-DP {name:8s}: agrees with the direct method on {agree} of {r['compared']} points "
+              f"(DP safe / direct unsafe {r['dp_safe_direct_unsafe']}, DP unsafe / direct safe "
+              f"{r['dp_unsafe_direct_safe']}), {wall:.1f} s")  # fmt: skip
+        print("  speed \\ height " + " ".join(f"{h:6g}" for h in heights))
+        for i, v in enumerate(speeds):
+            cells = " ".join(f"{(a[0] + b[0]).upper() if a != b else a[0]:>6s}" for a, b in zip(got[i], ref[i],
+                                                                                             strict=True))
+            print(f"  {v:13g}   {cells}")
+    print("s / u: both safe / both unsafe; SU: FT-DP safe, direct unsafe; US: the reverse")
+    write_text_atomic(args.out, json.dumps(out, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
