@@ -59,7 +59,7 @@ def main() -> None:
     if args.plot:
         from autorot.plotting import plot_hv
 
-        plot_hv(res, args.plot, planner=PLANNERS[args.method])
+        plot_hv(res, args.plot, planner=PLANNERS[args.method] + (", repaired" if args.repair else ""))
     d = res.to_dict()
     counts = {v: sum(row.count(v) for row in d["verdicts"]) for v in ("safe", "unsafe", "outside_box")}
     summary = {"method": args.method, "repair": args.repair, "numba_threads": numba.get_num_threads(),

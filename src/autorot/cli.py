@@ -589,7 +589,7 @@ def _cmd_hv(args: argparse.Namespace) -> None:
     if args.plot:
         from .plotting import plot_hv
 
-        plot_hv(result, args.plot, planner=PLANNERS[args.method])
+        plot_hv(result, args.plot, planner=PLANNERS[args.method] + (", repaired" if args.repair else ""))
     r = result.to_dict()
 
     def human(r: dict) -> str:
