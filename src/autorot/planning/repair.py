@@ -1,12 +1,14 @@
 """Rollout repair of a greedy plan that does not land: Bertsekas' rollout algorithm, safety first.
 
 The greedy policy of a value function lands where the value function is accurate enough. Where it is not (the
-packaged value's grid is 13 heights by 7 rotor speeds; planner README, "why FT-DP does not land"), the greedy plan
-can miss the safe-landing set by centimetres per second or leave the rotor-speed floor a few centimetres above
-the ground, although a landing exists nearby. The rollout algorithm (D. P. Bertsekas, *Dynamic Programming and
-Optimal Control*, vol. I, 4th ed., sec. 6.4; Bertsekas, Tsitsiklis & Wu, J. Heuristics 3, 1997) improves a base
-policy by trying alternative first moves, each followed by the base policy to the end, and keeping the best;
-its cost is never worse than the base policy's.
+packaged value's grid is 13 heights by 7 rotor speeds; README, "Dynamic programming: the first safe landings"),
+the greedy plan can miss the safe-landing set by centimetres per second or leave the rotor-speed floor a few
+centimetres above the ground, although a landing exists nearby. The rollout algorithm (D. P. Bertsekas,
+*Dynamic Programming and Optimal Control*, vol. I, 4th ed., sec. 6.4; Bertsekas, Tsitsiklis & Wu,
+J. Heuristics 3, 1997) improves a base policy by trying alternative first moves, each followed by the base
+policy to the end, and keeping the best; its cost is never worse than the base policy's. Here the order is
+safety first: a continuation that lands beats one that does not, whatever their costs (the greedy plan's J is
+reported beside the repaired one's).
 
 Here the base policy is the greedy value policy, and the search is restricted to what a failed plan needs:
 
