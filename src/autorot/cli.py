@@ -347,10 +347,11 @@ def _value_for(problem, path: str | None, progress_stream=sys.stderr):
 
 def _cmd_plan(args: argparse.Namespace) -> None:
     from .planning.planner import check_initial_state, plan
+    from .planning.repair import RolloutRepair
 
     problem = _problem(args.vehicle)
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)
-    result = plan(x0, problem, _value_for(problem, args.value))
+    result = plan(x0, problem, _value_for(problem, args.value), repair_with=None if args.no_repair else RolloutRepair())
     if args.csv:
         from .io import write_text_atomic
 
@@ -398,6 +399,8 @@ def _add_plan(sub) -> None:
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--csv", help="write the trajectory as CSV (units in the header)")
     p.add_argument("--plot", help="write the paper's Fig. 4 panels for this trajectory (PNG)")
+    p.add_argument("--no-repair", action="store_true", help="the greedy plan alone (the paper's planner), without "
+                   "the rollout repair of a greedy plan that does not land")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_plan)
 
