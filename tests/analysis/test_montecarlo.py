@@ -102,6 +102,30 @@ def test_serial_process_pool_and_dask_agree():
     assert sum(s.failures.values()) == 6 - s.safe and s.ci95 == mc.wilson_interval(s.safe, 6)
 
 
+def threaded_flight(run: mc.RunConfig) -> mc.RunOutcome:
+    """toy_flight after a batch of the planner's greedy step on numba's threads (a constant value function)."""
+    from autorot.dp import Problem
+    from autorot.dp.semilag import SemiLagrangian
+    from autorot.ft import FunctionTrain, Grid
+    from autorot.planning._fast_policy import PARALLEL_MIN_STATES, CompiledSLPolicy
+
+    p = Problem()
+    v = FunctionTrain.constant(Grid(nodes=[np.linspace(a, b, 3) for a, b in zip(p.lower, p.upper, strict=True)]), 1.0)
+    x = np.tile(0.5 * (np.asarray(p.lower) + np.asarray(p.upper)), (PARALLEL_MIN_STATES, 1))
+    CompiledSLPolicy(p, v, SemiLagrangian()).bellman(x)
+    return toy_flight(run)
+
+
+def test_process_pool_workers_survive_the_parents_threaded_kernel():
+    """A forked worker of a process that ran numba's threaded kernel dies in its first threaded call; the pools
+    start their workers by "spawn" (mc.worker_context)."""
+    cfg = mc.SweepConfig(runs=2, seed=3)
+    serial = mc.run_sweep(cfg, threaded_flight)  # the parent runs the threaded kernel first
+    with mc.sweep_executor(workers=2) as pool:
+        pooled = mc.run_sweep(cfg, threaded_flight, executor=pool)
+    assert _numbers(serial) == _numbers(pooled)
+
+
 def test_netcdf_round_trip_and_hash(tmp_path):
     cfg = mc.SweepConfig(runs=5, seed=2)
     res = mc.run_sweep(cfg, toy_flight)

@@ -457,7 +457,9 @@ class DirectClassifier(_EntryClassifier):
         if self._pool is None:  # one solver per worker process, built once
             from concurrent.futures import ProcessPoolExecutor
 
-            pool = ProcessPoolExecutor(self.workers, initializer=_direct_worker_init,
+            from .montecarlo import worker_context
+
+            pool = ProcessPoolExecutor(self.workers, mp_context=worker_context(), initializer=_direct_worker_init,
                                        initargs=(self.problem, self._options()))  # fmt: skip
             object.__setattr__(self, "_pool", pool)
         return np.array(list(tqdm(self._pool.map(_direct_worker_solve, list(x0)), **bar)), dtype=bool)

@@ -42,6 +42,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import multiprocessing
 import os
 import sys
 import time
@@ -530,8 +531,15 @@ def sweep_executor(scheduler: str | None = None, workers: int | None = None) -> 
     if workers == 0:
         yield SerialExecutor()
         return
-    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=worker_context()) as pool:
         yield pool
+
+
+def worker_context() -> multiprocessing.context.BaseContext:
+    """The start method of the project's process pools: "spawn". A forked child of a process that has run one
+    of numba's threaded kernels (the planner's batched greedy step) dies in its first threaded call (numba's
+    workqueue threading layer is not fork-safe), so workers start fresh and load numba's disk cache instead."""
+    return multiprocessing.get_context("spawn")
 
 
 def _fly(flight: Callable[[RunConfig], RunOutcome], config: SweepConfig, index: int) -> RunOutcome:
