@@ -81,7 +81,7 @@ def test_repair_lands_a_crash_and_keeps_the_plan_up_to_its_branch_point():
     x0, policy = X_LOW, _glide
     base = rollout(x0, policy, PROBLEM.model, box=(PROBLEM.state_lower, PROBLEM.state_upper))
     assert base.termination is Termination.TOUCHDOWN and failure_reason(base, PROBLEM) == "v_z"
-    settings = RolloutRepair(controls_per_axis=3, hold_s=0.5, window_s=2.0)
+    settings = RolloutRepair(controls_per_axis=3, hold_s=0.5, branch_spacing_s=0.25, window_s=2.0)
     fixed, rep = repair(base, policy, PROBLEM, lambda r: trajectory_cost(r, PROBLEM), settings, dt=0.05, t_max=40)
     assert lands(fixed, PROBLEM), fixed.message
     assert rep.greedy_reason == "v_z" and rep.branch_t_s is not None and rep.hold_s == pytest.approx(0.5)
@@ -101,7 +101,7 @@ def test_repair_lands_a_crash_and_keeps_the_plan_up_to_its_branch_point():
 
 def test_repair_is_deterministic():
     base = rollout(X_LOW, _glide, PROBLEM.model, box=(PROBLEM.state_lower, PROBLEM.state_upper))
-    settings = RolloutRepair(controls_per_axis=3, hold_s=0.5, window_s=2.0)
+    settings = RolloutRepair(controls_per_axis=3, hold_s=0.5, branch_spacing_s=0.25, window_s=2.0)
     runs = [repair(base, _glide, PROBLEM, lambda r: trajectory_cost(r, PROBLEM), settings, dt=0.05, t_max=40)[0]
             for _ in range(2)]  # fmt: skip
     assert np.array_equal(runs[0].x, runs[1].x) and np.array_equal(runs[0].u, runs[1].u)

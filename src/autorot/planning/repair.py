@@ -45,7 +45,9 @@ __all__ = ["RepairReport", "RolloutRepair", "failure_reason", "lands", "repair"]
 
 @dataclass(frozen=True, kw_only=True)
 class RolloutRepair:
-    """Settings of the rollout repair (module docstring).
+    """Settings of the rollout repair (module docstring). The defaults are the best of seven settings measured
+    on 103 greedy failures (README, "the rollout repair"): 64 repaired, against 57 with 0.25 s holds and
+    branch points in the last 3 s.
 
     Parameters
     ----------
@@ -60,9 +62,9 @@ class RolloutRepair:
     """
 
     controls_per_axis: int = 5
-    hold_s: float = 0.25
-    branch_spacing_s: float = 0.25
-    window_s: float = 3.0
+    hold_s: float = 0.5
+    branch_spacing_s: float = 0.5
+    window_s: float = 6.0
 
     def __post_init__(self) -> None:
         n = self.controls_per_axis
