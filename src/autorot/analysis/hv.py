@@ -374,26 +374,21 @@ class FTDPClassifier(_EntryClassifier):
 
     def plan_outcomes(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The planner's ``landed_safely`` (n,) and the last state (n, 6) of the plan from each state of ``x0``."""
-        from ..planning.planner import plan
+        from ..planning.planner import plan, repaired
 
         if not self.batch:
             plans = [plan(x, self.problem, self.value, dt=self.dt, t_max=self.t_max, repair_with=self.repair)
                      for x in x0]  # fmt: skip
             return np.array([r.landed_safely for r in plans], dtype=bool), np.array([r.trajectory.x[-1] for r in plans])
-        from ..planning.planner import trajectory_cost
         from ..planning.policy import ValuePolicy
-        from ..planning.repair import lands, repair
         from ..planning.rollout import Termination, rollout_batch
 
         policy = self.value if isinstance(self.value, ValuePolicy) else ValuePolicy(self.problem, self.value)
         box = (self.problem.state_lower, self.problem.state_upper)
         runs = rollout_batch(np.asarray(x0, dtype=float), policy, self.problem.model, dt=self.dt, t_max=self.t_max,
                              box=box)  # fmt: skip
-        if self.repair is not None:  # as plan(): a greedy run that does not land is repaired, one by one
-            runs = [r if lands(r, self.problem) else repair(r, policy, self.problem,
-                                                             lambda run: trajectory_cost(run, self.problem),
-                                                             self.repair, dt=self.dt, t_max=self.t_max)[0]
-                    for r in runs]  # fmt: skip
+        # as plan(): a greedy run that does not land is repaired (if asked), one by one
+        runs = [repaired(r, policy, self.problem, self.repair, dt=self.dt, t_max=self.t_max)[0] for r in runs]
         safe = np.array([r.termination is Termination.TOUCHDOWN and bool(self.problem.is_safe_landing(r.x[-1]))
                          for r in runs], dtype=bool)  # fmt: skip
         return safe, np.array([r.x[-1] for r in runs])

@@ -545,65 +545,66 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
 
 
 @numba.njit(**_JIT)
-def _greedy_batch(xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, out_v, out_u,
-                  status):  # fmt: skip  # pragma: no cover - compiled
-    """``sl_bellman`` at states xs (n, 6): psi and NaN controls on the ground. Returns the drift evaluations."""
+def _scratch(ranks, coarse, zoom_t, i):  # pragma: no cover - compiled
+    """The per-state work arrays of :func:`_greedy` (the objective's rows and the search's candidates)."""
     rmax = 1
     for k in range(ranks.shape[0]):
         rmax = max(rmax, ranks[k])
-    w = np.empty((6, max(rmax, 6)))
-    nc = coarse.shape[0]
-    nz = zoom_t.shape[0]
-    best = np.empty((9, max(nc, nz * nz, i[_I_STARTS])))
-    candidates = 0
+    width = max(coarse.shape[0], zoom_t.shape[0] * zoom_t.shape[0], i[_I_STARTS])
+    return np.empty((6, max(rmax, 6))), np.empty((9, width))
+
+
+@numba.njit(**_JIT)
+def _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best, out_v,
+                out_u):  # fmt: skip  # pragma: no cover - compiled
+    """State r of a batch into ``out_v[r]``, ``out_u[r]`` (psi and NaN controls on the ground). Returns
+    (candidates searched, status bits)."""
+    x = xs[r]
+    if x[0] >= 0.0:  # Problem.absorbing: the ground
+        out_v[r] = _terminal(x, f, i[_I_EXCEEDANCE])
+        out_u[r, 0], out_u[r, 1] = np.nan, np.nan
+        return 0, 0
+    u0, u1, q, k, bad = _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best)
+    out_v[r], out_u[r, 0], out_u[r, 1] = q, u0, u1
+    return k, bad
+
+
+@numba.njit(**_JIT)
+def _batch_result(cand, bad_of, status, i):  # pragma: no cover - compiled
+    """The status bits and bad-state count into ``status``; returns the drift evaluations of the batch."""
     bad_states = 0
-    for r in range(xs.shape[0]):
-        x = xs[r]
-        if x[0] >= 0.0:  # Problem.absorbing: the ground
-            out_v[r] = _terminal(x, f, i[_I_EXCEEDANCE])
-            out_u[r, 0], out_u[r, 1] = np.nan, np.nan
-            continue
-        u0, u1, q, k, bad = _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w,
-                                    best)  # fmt: skip
-        out_v[r], out_u[r, 0], out_u[r, 1] = q, u0, u1
-        candidates += k
-        if bad:
-            status[0] |= bad
+    for r in range(bad_of.shape[0]):
+        if bad_of[r]:
+            status[0] |= bad_of[r]
             bad_states += 1
     status[1] = bad_states
-    return candidates * (2 if i[_I_HEUN] else 1)
+    return cand.sum() * (2 if i[_I_HEUN] else 1)
+
+
+@numba.njit(**_JIT)
+def _greedy_batch(xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, out_v, out_u,
+                  status):  # fmt: skip  # pragma: no cover - compiled
+    """``sl_bellman`` at states xs (n, 6): psi and NaN controls on the ground. Returns the drift evaluations."""
+    n = xs.shape[0]
+    cand = np.zeros(n, dtype=np.int64)
+    bad_of = np.zeros(n, dtype=np.int64)
+    w, best = _scratch(ranks, coarse, zoom_t, i)
+    for r in range(n):
+        cand[r], bad_of[r] = _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t,
+                                         w, best, out_v, out_u)  # fmt: skip
+    return _batch_result(cand, bad_of, status, i)
 
 
 @numba.njit(parallel=True, **_JIT)
 def _greedy_batch_parallel(xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, out_v, out_u,
                            status):  # fmt: skip  # pragma: no cover - compiled
     """:func:`_greedy_batch` with the states shared among numba's threads (each state's search is the same
-    serial code, so the results are the serial kernel's bit for bit)."""
-    rmax = 1
-    for k in range(ranks.shape[0]):
-        rmax = max(rmax, ranks[k])
-    nc = coarse.shape[0]
-    nz = zoom_t.shape[0]
+    serial code, with its own work arrays, so the results are the serial kernel's bit for bit)."""
     n = xs.shape[0]
     cand = np.zeros(n, dtype=np.int64)
     bad_of = np.zeros(n, dtype=np.int64)
     for r in numba.prange(n):
-        x = xs[r]
-        if x[0] >= 0.0:  # Problem.absorbing: the ground
-            out_v[r] = _terminal(x, f, i[_I_EXCEEDANCE])
-            out_u[r, 0], out_u[r, 1] = np.nan, np.nan
-            continue
-        w = np.empty((6, max(rmax, 6)))
-        best = np.empty((9, max(nc, nz * nz, i[_I_STARTS])))
-        u0, u1, q, k, bad = _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w,
-                                    best)  # fmt: skip
-        out_v[r], out_u[r, 0], out_u[r, 1] = q, u0, u1
-        cand[r] = k
-        bad_of[r] = bad
-    bad_states = 0
-    for r in range(n):
-        if bad_of[r]:
-            status[0] |= bad_of[r]
-            bad_states += 1
-    status[1] = bad_states
-    return cand.sum() * (2 if i[_I_HEUN] else 1)
+        w, best = _scratch(ranks, coarse, zoom_t, i)
+        cand[r], bad_of[r] = _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t,
+                                         w, best, out_v, out_u)  # fmt: skip
+    return _batch_result(cand, bad_of, status, i)

@@ -17,7 +17,7 @@ from .repair import RepairReport, RolloutRepair, lands, repair
 from .rollout import Rollout, Termination, rollout
 from .trajectory import Trajectory, trajectory_from_rollout
 
-__all__ = ["PlanResult", "check_initial_state", "plan", "trajectory_cost"]
+__all__ = ["PlanResult", "check_initial_state", "plan", "repaired", "trajectory_cost"]
 
 _NAMES = ("z", "v_x", "v_z", "theta", "q", "Omega")
 _UNITS = ("m", "m/s", "m/s", "deg", "deg/s", "rpm")
@@ -55,6 +55,16 @@ def trajectory_cost(traj: Trajectory | Rollout, problem: Problem) -> float:
         else float(problem.exit_cost(xn[-1]))
     )
     return running + math.exp(-problem.discount * traj.t[-1]) * end
+
+
+def repaired(
+    run: Rollout, policy: ValuePolicy, problem: Problem, settings: RolloutRepair | None, *, dt: float, t_max: float
+) -> tuple[Rollout, RepairReport | None]:
+    """``run`` (the greedy ``policy``'s) if it lands or ``settings`` is None, else its rollout repair, costed by
+    :func:`trajectory_cost`; the report is None when no repair was tried."""
+    if settings is None or lands(run, problem):
+        return run, None
+    return repair(run, policy, problem, lambda r: trajectory_cost(r, problem), settings, dt=dt, t_max=t_max)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,10 +143,7 @@ def plan(
     policy = value if isinstance(value, ValuePolicy) else ValuePolicy(problem, value, scheme=scheme)
     t0 = time.perf_counter()
     r = rollout(x0, policy, problem.model, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
-    report = None
-    if repair_with is not None and not lands(r, problem):
-        r, report = repair(r, policy, problem, lambda run: trajectory_cost(run, problem), repair_with, dt=dt,
-                           t_max=t_max)  # fmt: skip
+    r, report = repaired(r, policy, problem, repair_with, dt=dt, t_max=t_max)
     traj = trajectory_from_rollout(r, n_points)
     elapsed = time.perf_counter() - t0
     safe = r.termination is Termination.TOUCHDOWN and bool(problem.is_safe_landing(r.x[-1]))

@@ -190,8 +190,8 @@ def repair(
         flown += len(moves)
         best: tuple[float, Rollout, np.ndarray] | None = None
         for u, tail in zip(moves, tails, strict=True):
-            run = _continued(base, k, tail)
-            if lands(run, problem):
+            if lands(tail, problem):  # the base run is inside the box before its end, so this is the whole run's
+                run = _continued(base, k, tail)
                 j = cost(run)
                 if best is None or j < best[0]:
                     best = (j, run, u)
