@@ -240,3 +240,22 @@ def test_property_finite_everywhere_in_the_box(a, b):
     assert np.all(np.isfinite(d))
     # one RK4 step of the planner's 0.05 s stays finite too
     assert np.all(np.isfinite(rk4_step(x, u, 0.05, P)))
+
+
+def test_compiled_rk4_step_is_the_numpy_expression_bit_for_bit(rng):
+    """rk4_step runs compiled; it must be x + dt/6 (k1 + 2 k2 + 2 k3 + k4) with rhs at the classical stages."""
+    x, u = box_samples(rng, 200)
+    for dt in (0.05, 0.5):
+        k1 = rhs(x, u, P)
+        k2 = rhs(x + 0.5 * dt * k1, u, P)
+        k3 = rhs(x + 0.5 * dt * k2, u, P)
+        k4 = rhs(x + dt * k3, u, P)
+        assert np.array_equal(rk4_step(x, u, dt, P), x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+    assert np.array_equal(rk4_step(x[3], u[3], 0.05, P), rk4_step(x, u, 0.05, P)[3])
+
+
+def test_rk4_step_rejects_a_stage_at_non_positive_rotor_speed():
+    """A step whose stage drives the rotor speed through zero is an error, as rhs at that stage would be."""
+    x = np.array([-50.0, 20.0, 5.0, 0.0, 0.0, 1e-3])
+    with pytest.raises(ValueError, match="rotor speed"):
+        rk4_step(x, np.array([0.3, 0.0]), 5.0, P)

@@ -202,3 +202,32 @@ def test_jit_cache_guard_covers_the_inlined_modules():
     assert {f"../model/{n}" for n in autorot.model.COMPILED_SOURCES} <= sources
     assert {"../dp/problem.py", "../dp/semilag.py"} <= sources
     assert all((pkg / s).is_file() for s in sources)
+
+
+def test_compiled_rollout_flies_the_step_by_step_rollout_bit_for_bit():
+    """ValuePolicy.rollout runs the whole closed loop in one kernel; it must be rollout(x0, policy) exactly:
+    the same controls, the same RK4 states, the same located touchdown, box exit and time limit."""
+    from autorot.model import State
+    from autorot.planning.rollout import Termination, rollout
+
+    problem = Problem()
+    value = TransformedValue(_random_train(problem, seed=5), ValueTransform(kind="log", scale=5.0))
+    policy = ValuePolicy(problem, value, scheme=SemiLagrangian())
+    box = (problem.state_lower, problem.state_upper)
+    low = case_state("1", problem.model.vehicle).copy()
+    low[State.Z] = -4.0
+    edge = low.copy()
+    edge[State.Z], edge[State.Q] = -30.0, box[1][State.Q] - 1e-3  # pitching up out of the box
+    seen = set()
+    for x0, t_max, b in ((low, 10.0, box), (edge, 10.0, box), (case_state("1", problem.model.vehicle), 1.0, box),
+                         (low, 10.0, None)):  # fmt: skip
+        before = policy.drift_evaluations
+        a = policy.rollout(x0, t_max=t_max, box=b)
+        compiled = policy.drift_evaluations - before
+        b_run = rollout(x0, policy, problem.model, t_max=t_max, box=b)
+        assert a.termination == b_run.termination and a.message == b_run.message
+        for got, want in ((a.t, b_run.t), (a.x, b_run.x), (a.u, b_run.u)):
+            assert np.array_equal(got, want)
+        assert compiled == policy.drift_evaluations - before - compiled > 0
+        seen.add(a.termination)
+    assert seen == {Termination.TOUCHDOWN, Termination.LEFT_BOX, Termination.TIME_LIMIT}

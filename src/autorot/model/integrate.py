@@ -7,18 +7,15 @@ from collections.abc import Callable
 import numpy as np
 
 from ._params import ModelParams
-from .longitudinal import rhs
+from .longitudinal import rk4
 
 __all__ = ["rk4_step", "simulate"]
 
 
 def rk4_step(x: np.ndarray, u: np.ndarray, dt: float, params: ModelParams) -> np.ndarray:
-    """One RK4 step of length ``dt`` (s) from states ``x`` (..., 6) with controls ``u`` (..., 2) held."""
-    k1 = rhs(x, u, params)
-    k2 = rhs(x + 0.5 * dt * k1, u, params)
-    k3 = rhs(x + 0.5 * dt * k2, u, params)
-    k4 = rhs(x + dt * k3, u, params)
-    return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    """One RK4 step of length ``dt`` (s) from states ``x`` (..., 6) with controls ``u`` (..., 2) held
+    (:func:`~autorot.model.longitudinal.rk4`, compiled)."""
+    return rk4(x, u, dt, params)
 
 
 def simulate(

@@ -56,6 +56,7 @@ __all__ = [
     "normalize_state",
     "normalized_rhs",
     "rhs",
+    "rk4",
     "state_scale",
 ]
 
@@ -189,16 +190,56 @@ def _solve_batch(x, u, p, nu_out, it_out):
 
 
 @numba.njit(cache=True)
+def derivative_into(x, u0, u1, p, out):
+    """Eq 8 at one SI state ``x`` (6,) and control (u0, u1) into ``out`` (6,); True if the inflow solve failed."""
+    nu_m, it = ideal_induced_velocity(x[0], x[1], x[2], x[3], x[5], u0, u1, p)
+    d = derivatives_given_inflow(x[0], x[1], x[2], x[3], x[4], x[5], u0, u1, nu_m, p)
+    for k in range(6):
+        out[k] = d[k]
+    return it > MAX_ITERATIONS
+
+
+@numba.njit(cache=True)
+def rk4_into(x, u0, u1, dt, p, out, work):
+    """One classical RK4 step of eq 8 from the SI state ``x`` (6,), the control held, into ``out`` (6,).
+
+    ``work`` is scratch (5, 6). The arithmetic is written in the order of the numpy expression
+    ``x + dt / 6 (k1 + 2 k2 + 2 k3 + k4)`` with stages at ``x + 0.5 dt k``, so both give the same bits.
+    Returns status bits: 1 an inflow solve failed, 2 a stage reached a non-positive rotor speed.
+    """
+    k1, k2, k3, k4, xi = work[0], work[1], work[2], work[3], work[4]
+    half = 0.5 * dt
+    bad = 1 if derivative_into(x, u0, u1, p, k1) else 0
+    for k in range(6):
+        xi[k] = x[k] + half * k1[k]
+    bad |= 2 if xi[5] <= 0.0 else (1 if derivative_into(xi, u0, u1, p, k2) else 0)
+    for k in range(6):
+        xi[k] = x[k] + half * k2[k]
+    bad |= 2 if xi[5] <= 0.0 else (1 if derivative_into(xi, u0, u1, p, k3) else 0)
+    for k in range(6):
+        xi[k] = x[k] + dt * k3[k]
+    bad |= 2 if xi[5] <= 0.0 else (1 if derivative_into(xi, u0, u1, p, k4) else 0)
+    sixth = dt / 6.0
+    for k in range(6):
+        out[k] = x[k] + sixth * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
+    return bad
+
+
+@numba.njit(cache=True)
+def _rk4_batch(x, u, dt, p, out):
+    work = np.empty((5, 6))
+    bad = 0
+    for i in range(x.shape[0]):
+        bad |= rk4_into(x[i], u[i, 0], u[i, 1], dt, p, out[i], work)
+    return bad
+
+
+@numba.njit(cache=True)
 def _rhs_batch(x, u, p, out):
     bad = 0
     for i in range(x.shape[0]):
-        z, vx, vz, th, q, om = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
-        nu_m, it = ideal_induced_velocity(z, vx, vz, th, om, u[i, 0], u[i, 1], p)
-        if it > MAX_ITERATIONS:
+        if derivative_into(x[i], u[i, 0], u[i, 1], p, out[i]):
             bad += 1
-        d = derivatives_given_inflow(z, vx, vz, th, q, om, u[i, 0], u[i, 1], nu_m, p)
-        for k in range(6):
-            out[i, k] = d[k]
     return bad
 
 
@@ -213,6 +254,22 @@ def _as_batch(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, tup
     if np.any(xb[:, State.OMEGA] <= 0.0):
         raise ValueError("rotor speed Omega must be positive")
     return xb, ub, shape
+
+
+def rk4(x: np.ndarray, u: np.ndarray, dt: float, params: ModelParams) -> np.ndarray:
+    """One classical RK4 step of length ``dt`` (s) of eq 8, controls held, for a batch (leading axes broadcast).
+
+    The compiled form of ``x + dt/6 (k1 + 2 k2 + 2 k3 + k4)`` with :func:`rhs` at the four stages (the same
+    bits; tests/model); it raises where :func:`rhs` would at any stage.
+    """
+    xb, ub, shape = _as_batch(x, u)
+    out = np.empty_like(xb)
+    bad = _rk4_batch(xb, ub, float(dt), params.vector, out)
+    if bad & 2:
+        raise ValueError("rotor speed Omega must be positive")
+    if bad & 1:
+        raise FloatingPointError("inflow solve failed to converge in an RK4 stage")
+    return out.reshape(*shape, N_STATE)
 
 
 def rhs(x: np.ndarray, u: np.ndarray, params: ModelParams) -> np.ndarray:

@@ -50,10 +50,12 @@ from ..model.longitudinal import (
     control_scale,
     derivatives_given_inflow,
     ideal_induced_velocity,
+    rk4_into,
     state_scale,
 )
 
-__all__ = ["COMPILED_SOURCES", "DENSE_MAX_NODES", "READERS", "CompiledSLPolicy", "compiled_policy_supported"]
+__all__ = ["COMPILED_SOURCES", "DENSE_MAX_NODES", "DOWN", "FLYING", "OUT", "READERS", "CompiledSLPolicy",
+           "compiled_policy_supported"]
 
 FloatArray = NDArray[np.float64]
 
@@ -89,7 +91,9 @@ DENSE_MAX_NODES = 2**24
 PARALLEL_MIN_STATES = 4  # batches this large share the states among numba's threads (the repair, the H-V diagram)
 
 # status bits returned by the kernel (the numpy path raises at the same conditions)
-_BAD_INFLOW, _BAD_POINT = 1, 2
+_BAD_INFLOW, _BAD_POINT, _BAD_ROTOR = 1, 2, 4
+# how a compiled rollout ended (rollout.Termination): airborne at the step limit, on the ground, out of the box
+FLYING, DOWN, OUT = 0, 1, 2
 
 _JIT = {"cache": True, "error_model": "numpy"}  # IEEE division (inf, nan) as in the numpy path
 
@@ -179,6 +183,7 @@ class CompiledSLPolicy:
         self.bellman(np.empty((0, 6)))
         _greedy_batch_parallel(np.empty((0, 6)), *self._tables, np.empty(0), np.empty((0, 2)),
                                np.zeros(2, dtype=np.int64))  # fmt: skip
+        self.fly(0.5 * (problem.state_lower + problem.state_upper), 0.05, 0, None)
 
     def bellman(self, xn: FloatArray) -> tuple[FloatArray, FloatArray, int]:
         """``(values (n,), controls (n, 2), drift evaluations)`` at normalised states (n, 6), as ``sl_bellman``.
@@ -201,6 +206,22 @@ class CompiledSLPolicy:
     def controls(self, xn: FloatArray) -> FloatArray:
         """Greedy normalised controls (n, 2) at normalised states (n, 6)."""
         return self.bellman(xn)[1]
+
+    def fly(self, x0: FloatArray, dt: float, steps: int, box: tuple[FloatArray, FloatArray] | None
+            ) -> tuple[FloatArray, FloatArray, int, int]:  # fmt: skip
+        """Greedy closed loop from the SI state ``x0`` in one kernel (``rollout``'s loop, the same bits): states
+        (k + 1, 6) and SI controls (k, 2) of the k steps of ``dt`` flown, how it ended (:data:`FLYING` after
+        ``steps`` steps, :data:`DOWN`, :data:`OUT` of the SI ``box``), and the drift evaluations."""
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        if x0.shape != (6,) or not np.all(np.isfinite(x0)) or x0[5] <= 0.0 or x0[0] >= 0.0:
+            raise ValueError(f"x0 = {x0}: one finite airborne state (z < 0) with a positive rotor speed expected")
+        lo, hi = (np.full(6, -np.inf), np.full(6, np.inf)) if box is None else box
+        xs, us = np.empty((steps + 1, 6)), np.empty((steps, 2))
+        status = np.zeros(2, dtype=np.int64)
+        k, end, drifts = _greedy_rollout(x0, steps, float(dt), np.asarray(lo, dtype=float),
+                                         np.asarray(hi, dtype=float), *self._tables, xs, us, status)  # fmt: skip
+        _raise_for(status)
+        return xs[: k + 1], us[:k], int(end), int(drifts)
 
 
 def _chosen_reader(reader: str, nodes: int) -> str:
@@ -271,6 +292,8 @@ def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch,
 
 
 def _raise_for(status: NDArray[np.int64]) -> None:
+    if status[0] & _BAD_ROTOR:
+        raise ValueError("rotor speed Omega must be positive")
     if status[0] & _BAD_INFLOW:
         raise FloatingPointError(f"inflow solve failed to converge for {status[1]} state(s)")
     if status[0] & _BAD_POINT:
@@ -608,3 +631,38 @@ def _greedy_batch_parallel(xs, p, f, i, nodes, node_start, cores, core_start, ra
         cand[r], bad_of[r] = _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t,
                                          w, best, out_v, out_u)  # fmt: skip
     return _batch_result(cand, bad_of, status, i)
+
+
+@numba.njit(**_JIT)
+def _greedy_rollout(x0, steps, dt, box_lo, box_hi, p, f, i, nodes, node_start, cores, core_start, ranks, coarse,
+                    zoom_t, xs, us, status):  # fmt: skip  # pragma: no cover - compiled
+    """``rollout`` under the greedy control, in SI units: at each step the greedy control of the normalised
+    state (eq 18, as ``Problem.normalize``) is held over one classical RK4 step (the model's ``rk4_into``),
+    until the ground (z >= 0), a state outside ``box_lo``/``box_hi`` (SI), a failed inflow solve, or ``steps``
+    steps. Fills ``xs`` (steps + 1, 6) and ``us`` (steps, 2); returns (steps flown, FLYING / DOWN / OUT,
+    drift evaluations of the searches)."""
+    s, cs = f[_XSCALE : _XSCALE + 6], f[_USCALE : _USCALE + 2]
+    w, best = _scratch(ranks, coarse, zoom_t, i)
+    work = np.empty((5, 6))
+    xn = np.empty(6)
+    xs[0] = x0
+    drifts = 0
+    per = 2 if i[_I_HEUN] else 1
+    for k in range(steps):
+        for j in range(6):
+            xn[j] = xs[k, j] * s[j]
+        u0, u1, _, cand, bad = _greedy(xn, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w,
+                                       best)  # fmt: skip
+        drifts += cand * per
+        status[0] |= bad
+        us[k, 0], us[k, 1] = u0 / cs[0], u1 / cs[1]
+        rk = rk4_into(xs[k], us[k, 0], us[k, 1], dt, p, xs[k + 1], work)
+        status[0] |= (_BAD_INFLOW if rk & 1 else 0) | (_BAD_ROTOR if rk & 2 else 0)
+        if status[0] != 0:
+            return k + 1, FLYING, drifts
+        if xs[k + 1, 0] >= 0.0:
+            return k + 1, DOWN, drifts
+        for j in range(6):
+            if xs[k + 1, j] < box_lo[j] or xs[k + 1, j] > box_hi[j]:
+                return k + 1, OUT, drifts
+    return steps, FLYING, drifts

@@ -14,7 +14,7 @@ from ..ft import FunctionTrain
 from ..model import State
 from .policy import ValuePolicy
 from .repair import RepairReport, RolloutRepair, lands, repair
-from .rollout import Rollout, Termination, rollout
+from .rollout import Rollout, Termination
 from .trajectory import Trajectory, trajectory_from_rollout
 
 __all__ = ["PlanResult", "check_initial_state", "plan", "repaired", "trajectory_cost"]
@@ -142,7 +142,7 @@ def plan(
     x0 = check_initial_state(x0, problem)
     policy = value if isinstance(value, ValuePolicy) else ValuePolicy(problem, value, scheme=scheme)
     t0 = time.perf_counter()
-    r = rollout(x0, policy, problem.model, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
+    r = policy.rollout(x0, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
     r, report = repaired(r, policy, problem, repair_with, dt=dt, t_max=t_max)
     traj = trajectory_from_rollout(r, n_points)
     elapsed = time.perf_counter() - t0

@@ -21,8 +21,10 @@ from ..dp.problem import Problem
 from ..dp.semilag import SemiLagrangian, sl_bellman
 from ..dp.transform import TransformedValue
 from ..ft import FunctionTrain
+from ..model import State
 from ..model.integrate import rk4_step
-from ._fast_policy import CompiledSLPolicy, compiled_policy_supported
+from ._fast_policy import FLYING, CompiledSLPolicy, compiled_policy_supported
+from .rollout import Rollout, airborne_run, ended_run, rollout, steps_for
 
 __all__ = ["ValuePolicy"]
 
@@ -107,3 +109,16 @@ class ValuePolicy:
         x = np.asarray(x, dtype=float)
         u = self.normalized(self.problem.normalize(x.reshape(-1, 6)))
         return self.problem.denormalize_control(u).reshape(*x.shape[:-1], 2)
+
+    def rollout(self, x0: np.ndarray, *, dt: float = 0.05, t_max: float = 40.0,
+                box: tuple[np.ndarray, np.ndarray] | None = None) -> Rollout:  # fmt: skip
+        """:func:`~autorot.planning.rollout.rollout` of this policy from the SI state ``x0``: in one compiled
+        kernel when the policy is compiled (the same trajectory bit for bit, tests/planning), else step by step."""
+        x0 = np.asarray(x0, dtype=float)
+        if self._fast is None or x0.shape != (6,) or not (x0[State.Z] < 0.0) or not (dt > 0.0 and t_max > 0.0):
+            return rollout(x0, self, self.problem.model, dt=dt, t_max=t_max, box=box)
+        xs, us, end, drifts = self._fast.fly(x0, dt, steps_for(dt, t_max), box)
+        self.drift_evaluations += drifts
+        if end == FLYING:
+            return airborne_run(xs, us, dt, t_max)
+        return ended_run(xs, us, dt, self.problem.model, box)

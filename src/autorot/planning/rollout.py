@@ -16,7 +16,7 @@ import numpy as np
 from ..model import ModelParams, State
 from ..model.integrate import rk4_step
 
-__all__ = ["Rollout", "Termination", "rollout", "rollout_batch"]
+__all__ = ["Rollout", "Termination", "airborne_run", "ended_run", "rollout", "rollout_batch", "steps_for"]
 
 _TOUCHDOWN_TOL = 1e-9  # m: |z| at the located touchdown
 
@@ -111,7 +111,7 @@ def rollout_batch(
         z = x[np.argmax(x[:, State.Z] > 0.0), State.Z]
         raise ValueError(f"z = {z} m: the initial state must be at or above the ground (z <= 0)")
     held = None if first is None or first_steps <= 0 else np.asarray(first, dtype=float).reshape(n, 2)
-    n_max = int(np.ceil(t_max / dt))
+    n_max = steps_for(dt, t_max)
     xs = np.empty((n_max + 1, n, 6))
     us = np.empty((n_max, n, 2))
     xs[0] = x
@@ -129,25 +129,40 @@ def rollout_batch(
             out = ~down & np.any((x_next < box[0]) | (x_next > box[1]), axis=1)
         for j in np.flatnonzero(down | out):
             r = int(active[j])
-            t = dt * np.arange(i + 2)
-            if down[j]:
-                s, x_td = _touchdown_in_step(xa[j], u[j], dt, params)
-                t[-1] = i * dt + s
-                xr = np.concatenate([xs[: i + 1, r], x_td[None, :]])
-                end[r] = Rollout(t=t, x=xr, u=us[: i + 1, r].copy(), termination=Termination.TOUCHDOWN,
-                                 message=f"touchdown at t = {t[-1]:.3f} s")  # fmt: skip
-            else:
-                bad = int(np.argmax((x_next[j] < box[0]) | (x_next[j] > box[1])))
-                end[r] = Rollout(t=t, x=xs[: i + 2, r].copy(), u=us[: i + 1, r].copy(),
-                                 termination=Termination.LEFT_BOX,
-                                 message=f"left the state box in {State(bad).name} = {x_next[j, bad]:.4g} at t = "
-                                         f"{t[-1]:.2f} s")  # fmt: skip
+            end[r] = ended_run(xs[: i + 2, r], us[: i + 1, r], dt, params, box)
         active = active[~(down | out)]
         if active.size == 0:
             break
     for r in active:
-        end[r] = Rollout(t=dt * np.arange(n_max + 1), x=xs[:, r].copy(), u=us[:, r].copy(),
-                         termination=Termination.TIME_LIMIT,
-                         message=f"still airborne at the time limit t_max = {t_max} s (height "
-                                 f"{-xs[-1, r, State.Z]:.1f} m)")  # fmt: skip
+        end[r] = airborne_run(xs[:, r], us[:, r], dt, t_max)
     return [r for r in end if r is not None]
+
+
+def steps_for(dt: float, t_max: float) -> int:
+    """The number of steps of ``dt`` a rollout may take before its time limit ``t_max``."""
+    return int(np.ceil(t_max / dt))
+
+
+def ended_run(xs: np.ndarray, us: np.ndarray, dt: float, params: ModelParams,
+              box: tuple[np.ndarray, np.ndarray] | None) -> Rollout:  # fmt: skip
+    """The run of states ``xs`` (i + 2, 6) and controls ``us`` (i + 1, 2) whose last step reached the ground
+    (touchdown located inside the step) or left ``box``."""
+    i = len(us) - 1
+    t = dt * np.arange(i + 2)
+    x_next = xs[-1]
+    if x_next[State.Z] >= 0.0:
+        s, x_td = _touchdown_in_step(xs[i], us[i], dt, params)
+        t[-1] = i * dt + s
+        return Rollout(t=t, x=np.concatenate([xs[: i + 1], x_td[None, :]]), u=us.copy(),
+                       termination=Termination.TOUCHDOWN, message=f"touchdown at t = {t[-1]:.3f} s")  # fmt: skip
+    assert box is not None, "a run that did not reach the ground ends at the time limit or outside the box"
+    bad = int(np.argmax((x_next < box[0]) | (x_next > box[1])))
+    message = f"left the state box in {State(bad).name} = {x_next[bad]:.4g} at t = {t[-1]:.2f} s"
+    return Rollout(t=t, x=xs.copy(), u=us.copy(), termination=Termination.LEFT_BOX, message=message)
+
+
+def airborne_run(xs: np.ndarray, us: np.ndarray, dt: float, t_max: float) -> Rollout:
+    """The run of states ``xs`` (n + 1, 6) and controls ``us`` (n, 2) still flying at the time limit."""
+    message = f"still airborne at the time limit t_max = {t_max} s (height {-xs[-1, State.Z]:.1f} m)"
+    return Rollout(t=dt * np.arange(len(xs)), x=xs.copy(), u=us.copy(), termination=Termination.TIME_LIMIT,
+                   message=message)  # fmt: skip
