@@ -1,7 +1,7 @@
 """Monte-Carlo sweep of the closed loop (plan, then 6-DOF + ADRC tracker): safe rate, Wilson CI, causes, timing.
 
     python benchmarks/sweep.py [--runs 200] [--workers 2] [--scheduler tcp://host:8786] [--planner ftdp|scheduled]
-                               [--value FILE] [--seed 0] [--replan-rate 10] [--plot sweep.png]
+                               [--value FILE] [--seed 0] [--replan-rate 10] [--gains FILE] [--plot sweep.png]
 
 With --replan-rate the same runs (the same seed: the same draws) are flown twice, open loop and replanning, and
 compared run by run.
@@ -25,6 +25,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 from autorot.analysis import montecarlo as mc  # noqa: E402
 from autorot.cli import _problem, _value_for  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
+from autorot.tracking.tracker import load_gains  # noqa: E402
 
 
 def _summary(res, args, config) -> dict:
@@ -56,6 +57,7 @@ def main() -> None:
     ap.add_argument("--value")
     ap.add_argument("--replan-rate", type=float, metavar="HZ",
                     help="also fly the same runs replanning at this rate, and compare run by run")  # fmt: skip
+    ap.add_argument("--gains", help="tracker gain set (TOML; default: the packaged one)")
     ap.add_argument("--plot")
     args = ap.parse_args()
     config = mc.SweepConfig(runs=args.runs, seed=args.seed)
@@ -64,12 +66,13 @@ def main() -> None:
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
     else:
         planner = mc.ScheduledPlanner()
+    gains = None if args.gains is None else load_gains(args.gains)
     modes = {"open_loop": None} if args.replan_rate is None else {"open_loop": None, "replan": args.replan_rate}
     results = Path(__file__).parent / "results"
     stem = f"sweep-{args.planner}"
     out, sweeps = {}, {}
     for mode, rate in modes.items():
-        flight = mc.ClosedLoopFlight(planner=planner, replan_rate_hz=rate)
+        flight = mc.ClosedLoopFlight(planner=planner, replan_rate_hz=rate, gains=gains)
         with mc.sweep_executor(args.scheduler, args.workers) as ex:
             res = mc.run_sweep(config, flight, executor=ex, progress=True)
         res.write(results / f"{stem}{'' if rate is None else '-replan'}.nc")

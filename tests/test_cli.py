@@ -238,6 +238,7 @@ def test_track_help_names_the_reference_sources():
         (["track", "--case", "6dof", "--reference", "direct", "--value", "v.npz"], "--value is for --reference ftdp"),
         (["track", "--case", "1", "--value", "/nonexistent/v.npz"], "does not exist"),
         (["track"], "one of the arguments --case --state is required"),
+        (["track", "--case", "1", "--gains", "/nonexistent/gains.toml"], "gains file '/nonexistent/gains.toml' not"),
     ],
 )
 def test_track_bad_input_is_one_line_and_nonzero(capsys, argv, needle):

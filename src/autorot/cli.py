@@ -18,6 +18,10 @@ import numpy as np
 __all__ = ["main"]
 
 
+GAINS_HELP = ("tracker gain set, a TOML file in the format of the packaged autorot/tracking/gains.toml (default: "
+              "the packaged set)")
+
+
 class UserError(Exception):
     """An input problem to report as one line (exit status 2)."""
 
@@ -481,6 +485,13 @@ def _add_compare(sub) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ track
+def _gains_for(path: str | None):
+    """The tracker gains in ``path`` (the autorot-tracker-gains/1 TOML format), or None for the packaged set."""
+    from .tracking.tracker import load_gains
+
+    return None if path is None else load_gains(path)
+
+
 def _cmd_track(args: argparse.Namespace) -> None:
     from .analysis.fly import plan_and_track
     from .planning.planner import check_initial_state
@@ -502,7 +513,7 @@ def _cmd_track(args: argparse.Namespace) -> None:
 
         solver = DirectSolver(problem, DirectOptions.for_6dof())
     result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver,
-                            replan_rate_hz=args.replan_rate)  # fmt: skip
+                            gains=_gains_for(args.gains), replan_rate_hz=args.replan_rate)  # fmt: skip
     if args.plot:
         from .plotting import plot_tracking
 
@@ -560,6 +571,7 @@ def _add_track(sub) -> None:
     p.add_argument("--replan-rate", type=float, metavar="HZ",
                    help="--reference ftdp: replan from the current 6-DOF state at this rate while tracking "
                         "(1-100 Hz; default: fly the first plan open loop)")  # fmt: skip
+    p.add_argument("--gains", help=GAINS_HELP)
     p.add_argument("--plot", help="write the paper's Fig. 7 for the flight (PNG)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_track)
@@ -665,7 +677,8 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
     else:
         planner = mc.ScheduledPlanner()
-    flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle, replan_rate_hz=args.replan_rate)
+    flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle, replan_rate_hz=args.replan_rate,
+                                 gains=_gains_for(args.gains))  # fmt: skip
     with mc.sweep_executor(args.scheduler, args.workers) as executor:
         result = mc.run_sweep(config, flight, executor=executor, progress=not args.no_progress)
     path = result.write(out)
@@ -697,6 +710,7 @@ def _add_sweep(sub) -> None:
                    help="replan from the current 6-DOF state at this rate while tracking (1-100 Hz; default: "
                         "fly the first plan open loop)")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--gains", help=GAINS_HELP)
     p.add_argument("--out", help="results file (netCDF; default sweep-<config hash>[-replan].nc)")
     p.add_argument("--plot", help="write the touchdown scatter against the limits (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -198,3 +198,19 @@ def test_closed_loop_flight_glue(vehicle, model):
     if out.cause not in ("no_touchdown", "plan_error", "track_error", "trim", "nonfinite"):
         assert out.touchdown_t > 0.3 and math.isfinite(out.vz) and out.plan_termination == "touchdown"
         assert out.min_rotor_fraction <= out.rotor_fraction
+
+
+def test_a_flights_gain_set_is_used_and_recorded(vehicle, model):
+    """ClosedLoopFlight(gains=...) flies with that set (a different touchdown) and its digest goes into the
+    description (the results' attributes); None is the packaged set, digest and all."""
+    from autorot.tracking.tracker import load_gains
+
+    packaged = load_gains()
+    softer = dataclasses.replace(packaged, slow_landing=dataclasses.replace(packaged.slow_landing, deceleration=2.0))
+    assert mc.gains_digest(None) == mc.gains_digest(packaged) != mc.gains_digest(softer)
+    run = dataclasses.replace(mc.draw_run(mc.SweepConfig(runs=1, seed=5), 0), delay=0.0, speed=20.0, height=30.0)
+    a = mc.ClosedLoopFlight(planner=mc.ScheduledPlanner())
+    b = mc.ClosedLoopFlight(planner=mc.ScheduledPlanner(), gains=softer)
+    assert a.describe()["tracker_gains"] == mc.gains_digest(None) != b.describe()["tracker_gains"]
+    oa, ob = a(run), b(run)
+    assert math.isfinite(oa.vz) and math.isfinite(ob.vz) and oa.vz != ob.vz

@@ -63,7 +63,7 @@ from ..planning.repair import RolloutRepair
 from ..sim6dof import FrozenControls, HelicopterModel, Mode, Simulator, State, initial_state, trim_level_flight
 from ..sim6dof.rigid_body import quat_to_dcm
 from ..tracking.replan import Replanner, three_dof_state
-from ..tracking.tracker import SafeLandingLimits, TrackerError, track
+from ..tracking.tracker import SafeLandingLimits, TrackerError, TrackerGains, load_gains, track
 from ..vehicle import Vehicle, load_vehicle
 
 __all__ = [
@@ -80,6 +80,7 @@ __all__ = [
     "SweepSummary",
     "WindField",
     "draw_run",
+    "gains_digest",
     "load_sweep",
     "run_sweep",
     "sweep_executor",
@@ -340,6 +341,12 @@ def classify(limits: SafeLandingLimits, td, min_rotor: float) -> str:
     return "safe"
 
 
+def gains_digest(gains: TrackerGains | None) -> str:
+    """SHA-256 (hex) of a tracker gain set's values (None: the packaged set's), for the results' attributes."""
+    values = asdict(load_gains() if gains is None else gains)
+    return hashlib.sha256(json.dumps(values, sort_keys=True).encode()).hexdigest()
+
+
 # ------------------------------------------------------------------------------------------------ planners
 class Planner(Protocol):
     """``planner(x) -> Trajectory`` from a 3-DOF SI state (z, v_x, v_z, theta, q, Omega); picklable."""
@@ -407,6 +414,8 @@ class ClosedLoopFlight:
     replan_rate_hz : float or None
         Replan with ``planner`` from the current 6-DOF state at this rate while tracking
         (:mod:`autorot.tracking.replan`); None flies the first plan open loop.
+    gains : TrackerGains or None
+        The tracker's gain set (None: the packaged one); its digest goes into the results' attributes.
     """
 
     planner: Callable[[np.ndarray], Trajectory]
@@ -414,11 +423,12 @@ class ClosedLoopFlight:
     extra_time_s: float = 5.0
     limits: SafeLandingLimits = field(default_factory=SafeLandingLimits)
     replan_rate_hz: float | None = None
+    gains: TrackerGains | None = None
 
     def describe(self) -> dict[str, Any]:
         d = getattr(self.planner, "describe", None)
         return {"flight": "closed_loop_6dof_adrc", "vehicle": self.vehicle, "extra_time_s": self.extra_time_s,
-                "replan_rate_hz": self.replan_rate_hz,
+                "replan_rate_hz": self.replan_rate_hz, "tracker_gains": gains_digest(self.gains),
                 **(d() if callable(d) else {"planner": repr(self.planner)})}  # fmt: skip
 
     def __call__(self, run: RunConfig) -> RunOutcome:
@@ -462,8 +472,9 @@ class ClosedLoopFlight:
             greedy = self.planner.greedy() if isinstance(self.planner, FTDPPlanner) else self.planner
             replanner = Replanner(greedy, model, self.replan_rate_hz)
         try:
-            res = track(trajectory, vehicle, model=model, trim=trim, x0=x, wind=run.wind.shifted(run.delay),
-                        extra_time_s=self.extra_time_s, safe=self.limits, replanner=replanner)  # fmt: skip
+            res = track(trajectory, vehicle, gains=self.gains, model=model, trim=trim, x0=x,
+                        wind=run.wind.shifted(run.delay), extra_time_s=self.extra_time_s, safe=self.limits,
+                        replanner=replanner)  # fmt: skip
         except TrackerError as exc:
             return RunOutcome(index=run.index, landed_safely=False, cause="track_error", message=str(exc),
                               min_rotor_fraction=min_rotor, plan_termination=trajectory.termination.value,
