@@ -7,8 +7,9 @@ counts as an exit at the problem's exit cost. The control minimising it is found
 search as in the Bellman operator (:func:`autorot.dp.bellman.search_controls`). With a semi-Lagrangian
 value function the objective is that scheme's (:func:`autorot.dp.semilag.sl_bellman`) at the state itself; for
 the autorotation problem it runs as one compiled kernel per state (:mod:`autorot.planning._fast_policy`, equal
-to the numpy path to round-off; ~6x faster per trajectory, benchmarks/plan.py, after which the 2 x 99 drift
-evaluations per step dominate); ``compiled=False`` keeps the numpy path.
+to the numpy path to round-off; ~20x faster per trajectory, benchmarks/plan.py, after which the 2 x 99 drift
+evaluations per step dominate), and :meth:`ValuePolicy.rollout` flies the whole greedy closed loop in one
+kernel (the step-by-step rollout's trajectory bit for bit); ``compiled=False`` keeps the numpy path.
 """
 
 from __future__ import annotations
