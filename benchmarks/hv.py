@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 from autorot.analysis.hv import PLANNERS, hv_diagram  # noqa: E402
 from autorot.cli import _floats_arg, _problem, _value_for  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
-from autorot.planning.repair import RolloutRepair  # noqa: E402
+from autorot.planning.repair import NearMissSearch, RolloutRepair  # noqa: E402
 
 
 def main() -> None:
@@ -39,7 +39,11 @@ def main() -> None:
     ap.add_argument("--plot")
     ap.add_argument("--method", choices=("ftdp", "direct"), default="ftdp")
     ap.add_argument("--workers", type=int, default=1, help="--method direct: solver processes")
-    ap.add_argument("--repair", action="store_true", help="--method ftdp: the planner's rollout repair as well")
+    ap.add_argument("--repair", nargs="?", const="full", choices=("full", "near-miss"),
+                    help="--method ftdp: 'full' (or bare --repair): the planner's rollout repair of greedy plans "
+                         "that do not land; 'near-miss': the classification search (NearMissSearch defaults)")
+    ap.add_argument("--compare", help="an H-V results file on the same grid (e.g. benchmarks/results/hv-repair.json): "
+                                      "print the coarse verdicts' agreement and the boundary differences")
     ap.add_argument("--out", help="results file (default benchmarks/results/hv[-repair|-direct].json)")
     ap.add_argument("--speeds", type=_floats_arg, help="speeds, m/s, comma-separated (default: --n up to the box top)")
     ap.add_argument("--heights", type=_floats_arg, help="coarse heights, m, comma-separated (default: --n from 1 m)")
@@ -53,19 +57,23 @@ def main() -> None:
     if args.heights:
         heights = np.array(args.heights)
     t0 = time.perf_counter()
+    repair = RolloutRepair() if args.repair == "full" else None
+    search = NearMissSearch() if args.repair == "near-miss" else None
     res = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
-                     method=args.method, workers=args.workers, repair=RolloutRepair() if args.repair else None)
+                     method=args.method, workers=args.workers, repair=repair, search=search)
     wall = time.perf_counter() - t0
     if args.plot:
         from autorot.plotting import plot_hv
 
-        plot_hv(res, args.plot, planner=PLANNERS[args.method] + (", repaired" if args.repair else ""))
+        label = {None: "", "full": ", repaired", "near-miss": ", near misses searched"}[args.repair]
+        plot_hv(res, args.plot, planner=PLANNERS[args.method] + label)
     d = res.to_dict()
     counts = {v: sum(row.count(v) for row in d["verdicts"]) for v in ("safe", "unsafe", "outside_box")}
     summary = {"method": args.method, "repair": args.repair, "numba_threads": numba.get_num_threads(),
                "grid": [len(speeds), len(heights)], "delay_s": args.delay, "tol_m": args.tol,
                "wall_time_s": wall,
-               "evaluations": d["evaluations"], "verdict_counts": counts, "knee_speed_mps": d["knee_speed_mps"],
+               "evaluations": d["evaluations"], "near_miss_search": d.get("near_miss_search"),
+               "verdict_counts": counts, "knee_speed_mps": d["knee_speed_mps"],
                "speeds_mps": d["speeds_mps"], "low_boundary_m": d["low_boundary_m"],
                "high_boundary_m": d["high_boundary_m"], "heights_m": d["heights_m"], "verdicts": d["verdicts"],
                "value": (args.value or "default cache") if args.method == "ftdp" else None,
@@ -73,12 +81,39 @@ def main() -> None:
     sys.stdout.write(f"H-V ({args.method}) {len(speeds)} x {len(heights)}: {d['evaluations']} classifications in "
                      f"{wall:.1f} s; verdicts "
                      f"{counts}; knee {d['knee_speed_mps']}\n")  # fmt: skip
+    if d.get("near_miss_search"):
+        sys.stdout.write(f"  near-miss search: {d['near_miss_search']}\n")
     for v, lo, hi in zip(d["speeds_mps"], d["low_boundary_m"], d["high_boundary_m"], strict=True):
         sys.stdout.write(f"  {v:5.1f} m/s  low {lo if lo is None else round(lo, 1)}  high "
                          f"{hi if hi is None else round(hi, 1)}\n")  # fmt: skip
-    stem = "hv-direct" if args.method == "direct" else ("hv-repair" if args.repair else "hv")
+    if args.compare:
+        summary["compared_with"] = compared(summary, json.loads(Path(args.compare).read_text()), args.compare)
+    stem = "hv-direct" if args.method == "direct" else {None: "hv", "full": "hv-repair", "near-miss": "hv-nearmiss"}[
+        args.repair]
     out = Path(args.out) if args.out else Path(__file__).parent / "results" / f"{stem}.json"
     write_text_atomic(out, json.dumps(summary, indent=1) + "\n")
+
+
+def compared(mine: dict, ref: dict, name: str) -> dict:
+    """Agreement of the coarse verdicts with ``ref``'s (same grid), the boundary differences; printed."""
+    if ref["speeds_mps"] != mine["speeds_mps"] or ref["heights_m"] != mine["heights_m"]:
+        raise SystemExit(f"--compare {name}: not the same speed and height grid")
+    a, b = np.array(mine["verdicts"]), np.array(ref["verdicts"])
+    out = {"file": name, "coarse_agree": int((a == b).sum()), "coarse_points": int(a.size),
+           "safe_here_unsafe_there": int(((a == "safe") & (b == "unsafe")).sum()),
+           "unsafe_here_safe_there": int(((a == "unsafe") & (b == "safe")).sum()), "knee_there": ref["knee_speed_mps"]}
+    for side in ("low", "high"):
+        x = np.array([np.nan if v is None else v for v in mine[f"{side}_boundary_m"]])
+        y = np.array([np.nan if v is None else v for v in ref[f"{side}_boundary_m"]])
+        both = np.isfinite(x) & np.isfinite(y)
+        out[f"{side}_max_abs_diff_m"] = float(np.max(np.abs(x - y)[both])) if both.any() else None
+        out[f"{side}_band_presence_differs"] = int(np.sum(np.isfinite(x) != np.isfinite(y)))
+    sys.stdout.write(f"  against {name}: coarse verdicts agree on {out['coarse_agree']} of {out['coarse_points']} "
+                     f"(safe here / unsafe there {out['safe_here_unsafe_there']}, the reverse "
+                     f"{out['unsafe_here_safe_there']}); boundary |diff| max low {out['low_max_abs_diff_m']} m, high "
+                     f"{out['high_max_abs_diff_m']} m; band present in one only at {out['low_band_presence_differs']}"
+                     f" speeds; knee there {ref['knee_speed_mps']}\n")  # fmt: skip
+    return out
 
 
 if __name__ == "__main__":

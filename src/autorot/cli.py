@@ -584,15 +584,17 @@ def _cmd_hv(args: argparse.Namespace) -> None:
     if args.method == "direct":
         _require_casadi("autorot hv: --method direct")
     value = _value_for(problem, args.value) if args.method == "ftdp" else None
-    from .planning.repair import RolloutRepair
+    from .planning.repair import NearMissSearch, RolloutRepair
 
     result = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
                         method=args.method, workers=args.workers,
-                        repair=RolloutRepair() if args.repair else None)  # fmt: skip
+                        repair=RolloutRepair() if args.repair == "full" else None,
+                        search=NearMissSearch() if args.repair == "near-miss" else None)  # fmt: skip
     if args.plot:
         from .plotting import plot_hv
 
-        plot_hv(result, args.plot, planner=PLANNERS[args.method] + (", repaired" if args.repair else ""))
+        label = {None: "", "full": ", repaired", "near-miss": ", near misses searched"}[args.repair]
+        plot_hv(result, args.plot, planner=PLANNERS[args.method] + label)
     r = result.to_dict()
 
     def human(r: dict) -> str:
@@ -601,7 +603,8 @@ def _cmd_hv(args: argparse.Namespace) -> None:
 
         planner = "the direct method (IPOPT, certified)"
         if args.method == "ftdp":
-            planner = "the FT-DP plan" + (", repaired where it does not land" if args.repair else "")
+            planner = "the FT-DP plan" + {None: "", "full": ", repaired where it does not land",
+                                          "near-miss": ", near misses searched for a landing"}[args.repair]
         lines = [f"H-V diagram ({r['delay_s']:g} s delay, frozen controls, then {planner}), "
                  f"{r['evaluations']} points in {r['compute_time_s']:.1f} s",
                  "  speed (m/s)   low (m)   high (m)"]  # fmt: skip
@@ -611,6 +614,10 @@ def _cmd_hv(args: argparse.Namespace) -> None:
         lines.append(f"  knee speed: {'the band does not close on this grid' if knee is None else f'{knee:.1f} m/s'}")
         if r["outside_box_points"]:
             lines.append(f"  {r['outside_box_points']} grid points outside the value function's box (not classified)")
+        if "near_miss_search" in r:
+            n = r["near_miss_search"]
+            lines.append(f"  near-miss search: {n['searched']} greedy plans searched, {n['found']} landed "
+                         f"({n['continuations']} continuations)")  # fmt: skip
         return "\n".join(lines)
 
     _emit(r, args.json, human)
@@ -633,8 +640,10 @@ def _add_hv(sub) -> None:
                    "planner (default, milliseconds a point) or the direct method (IPOPT, several guesses, seconds a "
                    "point; needs the [direct] extra)")  # fmt: skip
     p.add_argument("--workers", type=_positive_int, default=1, help="--method direct: solver processes (default 1)")
-    p.add_argument("--repair", action="store_true", help="--method ftdp: repair greedy plans that do not land, as "
-                   "autorot plan does (slower: seconds per unsafe point)")  # fmt: skip
+    p.add_argument("--repair", nargs="?", const="full", choices=("full", "near-miss"), help="--method ftdp: "
+                   "'full' (or bare --repair): repair greedy plans that do not land, as autorot plan does (slower: "
+                   "seconds per unsafe point); 'near-miss': only greedy plans that miss a safe landing narrowly, by "
+                   "a cut-down search that stops at the first landing (never safe where 'full' is unsafe)")  # fmt: skip
     p.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--plot", help="write the H-V chart (PNG)")

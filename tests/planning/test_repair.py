@@ -139,3 +139,106 @@ def test_plan_cli_reports_the_repair_and_can_do_without(capsys):
     assert main(["plan", "--case", "4"]) == 0
     out = capsys.readouterr().out
     assert "the greedy plan did not land (left the state box in OMEGA" in out and "repaired from t = " in out
+
+
+# ------------------------------------------------------------------------------------------- near-miss search
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [({"collective_steps": (5,)}, "NearMissSearch.collective_steps = (5,): must be a non-empty tuple of grid "
+      "indices in 0..4"), ({"cyclic_steps": ()}, "NearMissSearch.cyclic_steps = ()"),
+     ({"branch_s": (0.3,)}, "NearMissSearch.branch_s = (0.3,): must be a non-empty tuple of multiples of "
+      "base.branch_spacing_s = 0.5 s up to base.window_s = 6.0 s"), ({"branch_s": (6.5,)}, "branch_s = (6.5,)"),
+     ({"vx_excess_mps": -0.1}, "NearMissSearch.vx_excess_mps = -0.1: must be a finite number >= 0"),
+     ({"floor_height_m": math.inf}, "NearMissSearch.floor_height_m = inf")],
+)  # fmt: skip
+def test_near_miss_settings_are_one_line_errors(kwargs, needle):
+    from autorot.planning.repair import NearMissSearch
+
+    with pytest.raises(ValueError) as e:
+        NearMissSearch(**kwargs)
+    assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+def test_near_miss_moves_and_branch_points_are_the_repairs():
+    from autorot.planning.repair import NearMissSearch
+
+    s = NearMissSearch()
+    full = s.base.first_moves(PROBLEM)
+    moves = s.first_moves(PROBLEM)
+    assert len(moves) == len(s.collective_steps) * len(s.cyclic_steps)
+    assert all(any(np.array_equal(m, f) for f in full) for m in moves)  # the same floats, not recomputed
+    repair_backs = range(10, round(s.base.window_s / 0.05) + 1, 10)  # repair(): every 0.5 s over its window
+    assert set(s.branch_backs(0.05)) <= set(repair_backs) and len(set(s.branch_backs(0.05))) == len(s.branch_s)
+
+
+@pytest.mark.parametrize(
+    ("change", "termination", "near"),
+    [
+        ({}, Termination.TOUCHDOWN, False),  # lands: nothing to search
+        ({State.VZ: 2.2}, Termination.TOUCHDOWN, True),
+        ({State.VZ: 2.3}, Termination.TOUCHDOWN, False),  # 0.3 m/s over the limit: beyond the default 0.25
+        ({State.VX: 3.7}, Termination.TOUCHDOWN, True),
+        ({State.VX: 3.7, State.VZ: 2.3}, Termination.TOUCHDOWN, False),  # every excess must be small
+        ({State.OMEGA: 0.599 * OMEGA0}, Termination.TOUCHDOWN, False),  # safe by eq 28: the verdict is safe
+        ({State.OMEGA: 0.59 * OMEGA0, State.Z: -0.5}, Termination.LEFT_BOX, True),  # rotor floor at 0.5 m
+        ({State.OMEGA: 0.59 * OMEGA0, State.Z: -20.0}, Termination.LEFT_BOX, False),  # ... at 20 m
+        ({State.VZ: 25.5, State.Z: -0.5}, Termination.LEFT_BOX, False),  # left through the descent rate
+    ],
+)
+def test_near_miss_is_a_narrow_miss_of_eq_28_or_the_rotor_floor_at_the_ground(change, termination, near):
+    from autorot.planning.repair import NearMissSearch
+
+    end = np.array([0.0, 2.9, 1.9, math.radians(11.9), math.radians(9.9), 0.61 * OMEGA0])
+    for k, v in change.items():
+        end[k] = v
+    assert NearMissSearch().is_near_miss(_run(end, termination), PROBLEM) is near
+
+
+def _generous_search(**changes):
+    """A search of the small repair grid above that calls every failed touchdown a near miss (the glide policy
+    crashes by metres per second)."""
+    from autorot.planning.repair import NearMissSearch
+
+    base = RolloutRepair(controls_per_axis=3, hold_s=0.5, branch_spacing_s=0.25, window_s=2.0)
+    kw = {"base": base, "branch_s": (0.25, 0.5), "collective_steps": (0, 1, 2), "cyclic_steps": (0, 1, 2),
+          "vz_excess_mps": 20.0, "vx_excess_mps": 20.0, "theta_excess_deg": 90.0, "q_excess_degps": 900.0}  # fmt: skip
+    return NearMissSearch(**{**kw, **changes})
+
+
+def test_near_miss_search_lands_only_with_a_continuation_the_repair_flies():
+    from autorot.planning.repair import SearchCount, near_miss_landings
+
+    box = (PROBLEM.state_lower, PROBLEM.state_upper)
+    starts = [X_LOW, np.array([-8.0, 4.0, 3.0, 0.0, 0.0, OMEGA0]), np.array([-3.0, 1.0, 2.0, 0.0, 0.0, OMEGA0])]
+    bases = [rollout(x, _glide, PROBLEM.model, box=box) for x in starts]
+    search = _generous_search()
+    count = SearchCount()
+    found = near_miss_landings(bases, _glide, PROBLEM, search, dt=0.05, t_max=40.0, count=count)
+    assert count.searched == 3 and count.found == sum(f is not None for f in found) >= 1
+    assert count.continuations == 3 * 9 + 9 * sum(f is None for f in found)  # a found one stops after its batch
+    for base, f in zip(bases, found, strict=True):
+        full, _ = repair(base, _glide, PROBLEM, lambda r: trajectory_cost(r, PROBLEM), search.base, dt=0.05, t_max=40)
+        assert (f is not None) <= lands(full, PROBLEM)  # never a landing the repair does not find
+        assert near_miss_landings([base], _glide, PROBLEM, search, dt=0.05, t_max=40.0)[0] is None or f is not None
+        if f is None:
+            continue
+        assert lands(f, PROBLEM)
+        k = int(np.flatnonzero(np.any(f.x[: len(base.x)] != base.x[: len(f.x)], axis=1))[0]) - 1  # the branch point
+        assert len(base.t) - 1 - k in search.branch_backs(0.05)
+        held = f.u[k]
+        assert any(np.array_equal(held, m) for m in search.first_moves(PROBLEM)) and np.all(f.u[k:k + 10] == held)
+        # the continuation is the plain run from the branch state: the move held 0.5 s, then the base policy
+        x = f.x[k]
+        for i in range(k, len(f.u) - 1):
+            x = rk4_step(x, f.u[i], 0.05, PROBLEM.model)
+            assert np.allclose(x, f.x[i + 1], rtol=0, atol=1e-9)
+            assert i < k + 10 or np.array_equal(f.u[i], _glide(x[None])[0]) or i == k + 9
+
+
+def test_near_miss_search_is_no_search_for_crashes():
+    from autorot.planning.repair import NearMissSearch, SearchCount, near_miss_landings
+
+    base = rollout(X_LOW, _glide, PROBLEM.model, box=(PROBLEM.state_lower, PROBLEM.state_upper))
+    count = SearchCount()
+    assert near_miss_landings([base], _glide, PROBLEM, NearMissSearch(), dt=0.05, t_max=40.0, count=count) == [None]
+    assert failure_reason(base, PROBLEM) == "v_z" and count.searched == 0 and count.continuations == 0  # 8.6 m/s

@@ -25,6 +25,7 @@ A synthetic classifier whose avoid band is 5 m < h < 40 - 2 v, closing at v = 17
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import time
@@ -39,7 +40,7 @@ from ..ft import FunctionTrain
 from ..model import State
 from ..model.integrate import rk4_step
 from ..model.trim import TrimResult, trim_level
-from ..planning.repair import RolloutRepair
+from ..planning.repair import NearMissSearch, RolloutRepair, SearchCount
 
 __all__ = [
     "DirectClassifier",
@@ -87,6 +88,7 @@ class HVResult:
     outside : list of (speed, height, message) points outside the value function's box.
     evaluations : classifier calls (coarse grid plus bisection).   delay_s, tol_m : settings.
     compute_time_s : wall time, s.
+    searched : what the near-miss search did (:class:`FTDPClassifier` ``search``), else None.
     """
 
     speeds_mps: np.ndarray
@@ -103,6 +105,7 @@ class HVResult:
     delay_s: float
     tol_m: float
     compute_time_s: float
+    searched: SearchCount | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The ``autorot hv --json`` object (design.md), NaN as null, plus diagnostics."""
@@ -121,6 +124,7 @@ class HVResult:
             "verdicts": [[v.value for v in row] for row in self.verdicts],
             "outside_box_points": len(self.outside),
             "evaluations": self.evaluations,
+            **({} if self.searched is None else {"near_miss_search": dataclasses.asdict(self.searched)}),
         }
 
 
@@ -360,35 +364,61 @@ class FTDPClassifier(_EntryClassifier):
         Lock-step batch rollouts (default) or one :func:`plan` per point.
     repair : RolloutRepair, optional
         The planner's rollout repair of greedy plans that do not land (:mod:`autorot.planning.repair`; what
-        ``autorot plan`` does), one point at a time; None (the default): the greedy plans alone, which is
-        what the 60 s budget of a 30 x 30 diagram allows (README, H-V diagram: both measured).
+        ``autorot plan`` does), one point at a time; None (the default): the greedy plans alone (README, H-V
+        diagram: both measured).
+    search : NearMissSearch, optional
+        Instead of ``repair``: safe when the greedy plan lands safely or is a near miss for which the cut-down
+        search finds a landing continuation (:func:`autorot.planning.repair.near_miss_landings`, batched over
+        the points). Never safe where ``repair=search.base`` is unsafe; what fits the 60 s budget of a 30 x 30
+        diagram with the classic shape (README, H-V diagram).
     """
 
     value: FunctionTrain
     t_max: float = 40.0
     batch: bool = True
     repair: RolloutRepair | None = None
+    search: NearMissSearch | None = None
+    searched: SearchCount = field(default_factory=SearchCount, compare=False)  # what ``search`` did so far
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.repair is not None and self.search is not None:
+            raise ValueError("FTDPClassifier: give repair (the planner's repair) or search (the near-miss search), "
+                             "not both")  # fmt: skip
 
     def outcomes(self, x0: np.ndarray) -> np.ndarray:
         return self.plan_outcomes(x0)[0]
 
+    def _searched(self, runs: list, policy: Any) -> list:
+        """``runs``, each near miss with a landing found replaced by its landing run."""
+        from ..planning.repair import near_miss_landings
+
+        found = near_miss_landings(runs, policy, self.problem, self.search, dt=self.dt, t_max=self.t_max,
+                                   count=self.searched)  # fmt: skip
+        return [r if f is None else f for r, f in zip(runs, found, strict=True)]
+
     def plan_outcomes(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The planner's ``landed_safely`` (n,) and the last state (n, 6) of the plan from each state of ``x0``."""
         from ..planning.planner import plan, repaired
-
-        if not self.batch:
-            plans = [plan(x, self.problem, self.value, dt=self.dt, t_max=self.t_max, repair_with=self.repair)
-                     for x in x0]  # fmt: skip
-            return np.array([r.landed_safely for r in plans], dtype=bool), np.array([r.trajectory.x[-1] for r in plans])
         from ..planning.policy import ValuePolicy
-        from ..planning.rollout import Termination, rollout_batch
+        from ..planning.rollout import Termination, rollout, rollout_batch
 
         policy = self.value if isinstance(self.value, ValuePolicy) else ValuePolicy(self.problem, self.value)
         box = (self.problem.state_lower, self.problem.state_upper)
-        runs = rollout_batch(np.asarray(x0, dtype=float), policy, self.problem.model, dt=self.dt, t_max=self.t_max,
-                             box=box)  # fmt: skip
-        # as plan(): a greedy run that does not land is repaired (if asked), one by one
-        runs = [repaired(r, policy, self.problem, self.repair, dt=self.dt, t_max=self.t_max)[0] for r in runs]
+        if not self.batch and self.search is not None:  # point by point: each greedy plan, then its search alone
+            runs = [self._searched([rollout(x, policy, self.problem.model, dt=self.dt, t_max=self.t_max, box=box)],
+                                   policy)[0] for x in x0]  # fmt: skip
+        elif not self.batch:
+            plans = [plan(x, self.problem, policy, dt=self.dt, t_max=self.t_max, repair_with=self.repair)
+                     for x in x0]  # fmt: skip
+            return np.array([r.landed_safely for r in plans], dtype=bool), np.array([r.trajectory.x[-1] for r in plans])
+        else:
+            runs = rollout_batch(np.asarray(x0, dtype=float), policy, self.problem.model, dt=self.dt,
+                                 t_max=self.t_max, box=box)  # fmt: skip
+            if self.search is not None:
+                runs = self._searched(runs, policy)
+            else:  # as plan(): a greedy run that does not land is repaired (if asked), one by one
+                runs = [repaired(r, policy, self.problem, self.repair, dt=self.dt, t_max=self.t_max)[0] for r in runs]
         safe = np.array([r.termination is Termination.TOUCHDOWN and bool(self.problem.is_safe_landing(r.x[-1]))
                          for r in runs], dtype=bool)  # fmt: skip
         return safe, np.array([r.x[-1] for r in runs])
@@ -491,10 +521,12 @@ def hv_diagram(
     method: str = "ftdp",
     workers: int = 1,
     repair: RolloutRepair | None = None,
+    search: NearMissSearch | None = None,
 ) -> HVResult:
     """The H-V diagram by the FT-DP plan (:class:`FTDPClassifier`, ``method="ftdp"``; ``repair`` its
-    rollout repair, off by default) or by the direct method (:class:`DirectClassifier`, ``"direct"``; ``value``
-    unused, ``workers`` solver processes) on :func:`hv_boundary`.
+    rollout repair, or ``search`` the near-miss search instead, both off by default) or by the direct method
+    (:class:`DirectClassifier`, ``"direct"``; ``value`` unused, ``workers`` solver processes) on
+    :func:`hv_boundary`.
 
     Defaults: 30 speeds from 0 to the top of the value function's v_x box and 30 heights from 1 m to the
     top of its z box.
@@ -504,14 +536,17 @@ def hv_diagram(
     if not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
     speeds, heights = check_hv_inputs(problem, speeds=speeds, heights=heights, delay_s=delay_s, tol_m=tol_m)
+    if method == "direct" and (repair is not None or search is not None):
+        raise ValueError("repair and search are the FT-DP planner's (method 'ftdp'), not the direct method's")
     if method == "direct":
         clf: _EntryClassifier = DirectClassifier(problem=problem, delay_s=delay_s, workers=workers)
     elif value is None:
         raise ValueError("method 'ftdp' needs a value function")
     else:
-        clf = FTDPClassifier(problem=problem, value=value, delay_s=delay_s, repair=repair)
+        clf = FTDPClassifier(problem=problem, value=value, delay_s=delay_s, repair=repair, search=search)
     try:
-        return hv_boundary(clf, speeds=speeds, heights=heights, tol_m=tol_m, delay_s=delay_s, messages=clf.why)
+        result = hv_boundary(clf, speeds=speeds, heights=heights, tol_m=tol_m, delay_s=delay_s, messages=clf.why)
+        return dataclasses.replace(result, searched=clf.searched) if search is not None else result
     finally:
         if isinstance(clf, DirectClassifier):
             clf.close()

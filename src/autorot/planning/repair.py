@@ -26,13 +26,20 @@ It is deterministic (fixed grids, fixed order, ties to the first). If no branch 
 continuation, the greedy plan is returned unchanged and the report says so. Its price is measured by
 benchmarks/plan.py (README, planner speed): nothing for plans that land, hundreds of milliseconds to a few
 seconds for those that are repaired.
+
+For classification (the H-V diagram: does a landing exist, not which is the cheapest) :class:`NearMissSearch`
+is a cut-down search, :func:`near_miss_landings` runs it for many failed plans at once: only a greedy plan that
+misses a landing narrowly is searched (:meth:`NearMissSearch.is_near_miss`), over a subset of the repair's
+branch points and first moves, and the first landing continuation found is kept. Every continuation it flies
+is one :func:`repair` with the same ``RolloutRepair`` would fly, so a plan it lands, the repair lands too.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,7 +47,8 @@ from ..dp.problem import Problem
 from ..model import State
 from .rollout import Rollout, Termination, rollout_batch
 
-__all__ = ["RepairReport", "RolloutRepair", "failure_reason", "lands", "repair"]
+__all__ = ["NearMissSearch", "RepairReport", "RolloutRepair", "SearchCount", "failure_reason", "lands",
+           "near_miss_landings", "repair"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,3 +207,145 @@ def repair(
             return best[1], RepairReport(**common, branch_t_s=float(base.t[k]),
                                          held_control=(float(best[2][0]), float(best[2][1])), continuations=flown)
     return base, RepairReport(**common, branch_t_s=None, held_control=None, continuations=flown)
+
+
+@dataclass(frozen=True, kw_only=True)
+class NearMissSearch:
+    """Settings of the classification search (module docstring): which failed greedy plans are searched, and
+    over which of ``base``'s branch points and first moves, in which order.
+
+    The defaults were chosen on the 599 greedy failures of the 30 x 30 H-V grid (README, H-V diagram): the 115
+    that the full repair lands all miss narrowly (touchdown v_z at most 0.19 m/s, v_x at most 2.3 m/s, theta
+    0.07 deg over the limits of eq 28, or the rotor floor reached under 5 cm above the ground); their landing
+    continuations branch 0.5-4 s before the end, most often 2.5-3.5 s, and mostly hold aft cyclic.
+
+    Parameters
+    ----------
+    base : RolloutRepair
+        The repair whose grids (first moves, hold, branch spacing) are searched: every continuation tried is
+        one of its continuations.
+    branch_s : tuple of float
+        The branch points tried, s before the end of the failed plan, in this order: each a multiple of
+        ``base.branch_spacing_s`` up to ``base.window_s`` (one of the repair's branch points).
+    collective_steps, cyclic_steps : tuple of int
+        Indices into ``base``'s grid of collective (cyclic) values of the first moves tried (0 = lowest).
+    vz_excess_mps, vx_excess_mps, theta_excess_deg, q_excess_degps : float
+        A touchdown is a near miss when it exceeds every limit of eq 28 by at most these (>= 0).
+    floor_height_m : float
+        A plan that left the box through the rotor-speed floor is a near miss below this height, m (>= 0).
+    """
+
+    base: RolloutRepair = field(default_factory=RolloutRepair)
+    branch_s: tuple[float, ...] = (3.0, 2.5, 3.5, 4.0, 2.0, 1.5, 1.0, 0.5)
+    collective_steps: tuple[int, ...] = (1, 2)
+    cyclic_steps: tuple[int, ...] = (3, 4)
+    vz_excess_mps: float = 0.25
+    vx_excess_mps: float = 0.75
+    theta_excess_deg: float = 1.0
+    q_excess_degps: float = 1.0
+    floor_height_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        n = self.base.controls_per_axis
+        for name in ("collective_steps", "cyclic_steps"):
+            steps = getattr(self, name)
+            if not (isinstance(steps, tuple) and steps and all(isinstance(i, int) and not isinstance(i, bool)
+                                                               and 0 <= i < n for i in steps)):  # fmt: skip
+                raise ValueError(f"NearMissSearch.{name} = {steps!r}: must be a non-empty tuple of grid indices "
+                                 f"in 0..{n - 1} (base.controls_per_axis = {n})")  # fmt: skip
+        spacing, window = self.base.branch_spacing_s, self.base.window_s
+        if not (isinstance(self.branch_s, tuple) and self.branch_s and all(
+                isinstance(b, int | float) and math.isfinite(b) and 0 < b <= window + 1e-9
+                and abs(b / spacing - round(b / spacing)) < 1e-9 for b in self.branch_s)):  # fmt: skip
+            raise ValueError(f"NearMissSearch.branch_s = {self.branch_s!r}: must be a non-empty tuple of multiples "
+                             f"of base.branch_spacing_s = {spacing} s up to base.window_s = {window} s")  # fmt: skip
+        for name in ("vz_excess_mps", "vx_excess_mps", "theta_excess_deg", "q_excess_degps", "floor_height_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"NearMissSearch.{name} = {v!r}: must be a finite number >= 0")
+
+    def first_moves(self, problem: Problem) -> np.ndarray:
+        """The SI controls (k, 2) tried: rows of ``base.first_moves`` (same order), so the same floats."""
+        n = self.base.controls_per_axis
+        rows = [i * n + j for i in self.collective_steps for j in self.cyclic_steps]
+        return self.base.first_moves(problem)[rows]
+
+    def branch_backs(self, dt: float) -> list[int]:
+        """Steps back from the end of a failed plan of the branch points tried, in order (:func:`repair`'s)."""
+        spacing = max(1, round(self.base.branch_spacing_s / dt))
+        return [round(b / self.base.branch_spacing_s) * spacing for b in self.branch_s]
+
+    def is_near_miss(self, run: Rollout, problem: Problem) -> bool:
+        """A greedy run that does not land safely by eq 28 but nearly does (its touchdown within the excess
+        limits, or the rotor floor reached below ``floor_height_m``)."""
+        x = run.x[-1]
+        if run.termination is Termination.TOUCHDOWN:
+            over = (x[State.VZ] - problem.landing_vz_max, abs(x[State.VX]) - problem.landing_vx_max,
+                    math.degrees(abs(x[State.THETA]) - problem.landing_theta_max),
+                    math.degrees(abs(x[State.Q]) - problem.landing_q_max))  # fmt: skip
+            caps = (self.vz_excess_mps, self.vx_excess_mps, self.theta_excess_deg, self.q_excess_degps)
+            return not bool(problem.is_safe_landing(x)) and all(o <= c for o, c in zip(over, caps, strict=True))
+        return bool(run.termination is Termination.LEFT_BOX and x[State.OMEGA] < problem.state_lower[State.OMEGA]
+                    and -x[State.Z] <= self.floor_height_m)  # fmt: skip
+
+
+@dataclass
+class SearchCount:
+    """What :func:`near_miss_landings` did: plans searched, continuations flown (and their time steps), landings
+    found, wall time spent, s."""
+
+    searched: int = 0
+    continuations: int = 0
+    steps: int = 0
+    found: int = 0
+    seconds: float = 0.0
+
+
+def near_miss_landings(
+    bases: Sequence[Rollout],
+    policy: Callable[[np.ndarray], np.ndarray],
+    problem: Problem,
+    search: NearMissSearch,
+    *,
+    dt: float,
+    t_max: float,
+    count: SearchCount | None = None,
+) -> list[Rollout | None]:
+    """For each greedy run of ``bases``: the first landing continuation found (joined to the run up to its
+    branch point), or None (not a near miss, or no continuation tried lands).
+
+    Branch points go in ``search.branch_s`` order; at each, the first moves of all near misses still without a
+    landing fly in one lock-step batch (:func:`~autorot.planning.rollout.rollout_batch`), each row the run
+    :func:`repair` flies from there with the same move (its own time limit ``t_max`` minus the branch time, in
+    steps).
+    """
+    count = count if count is not None else SearchCount()
+    t0 = time.perf_counter()
+    moves = search.first_moves(problem)
+    hold = max(1, round(search.base.hold_s / dt))
+    box = (np.asarray(problem.state_lower), np.asarray(problem.state_upper))
+    found: list[Rollout | None] = [None] * len(bases)
+    pending = [i for i, b in enumerate(bases) if search.is_near_miss(b, problem)]
+    count.searched += len(pending)
+    for back in search.branch_backs(dt):
+        at = [(i, len(bases[i].t) - 1 - back) for i in pending if len(bases[i].t) - 1 - back >= 0]
+        if not at:
+            continue
+        limits = [max(dt, t_max - float(bases[i].t[k])) for i, k in at]
+        x0 = np.concatenate([np.repeat(bases[i].x[k][None, :], len(moves), axis=0) for i, k in at])
+        tails = rollout_batch(x0, policy, problem.model, dt=dt, t_max=max(limits), box=box,
+                              first=np.tile(moves, (len(at), 1)), first_steps=hold)  # fmt: skip
+        count.continuations += len(tails)
+        count.steps += sum(len(tail.u) for tail in tails)
+        for n, ((i, k), limit) in enumerate(zip(at, limits, strict=True)):
+            steps = int(np.ceil(limit / dt))  # the repair's own run from there would stop after these steps
+            for tail in tails[n * len(moves):(n + 1) * len(moves)]:
+                if len(tail.u) <= steps and lands(tail, problem):
+                    found[i] = _continued(bases[i], k, tail)
+                    break
+        pending = [i for i in pending if found[i] is None]
+        if not pending:
+            break
+    count.found += sum(f is not None for f in found)
+    count.seconds += time.perf_counter() - t0
+    return found
