@@ -1,12 +1,15 @@
 """H-V diagram benchmark: a 30 x 30 (speed x height) grid with bisection, timed (issue 7 asks for <= 60 s).
 
-    python benchmarks/hv.py [--value FILE] [--n 30] [--delay 1.0] [--tol 0.5] [--plot hv.png] [--repair]
+    python benchmarks/hv.py [--value FILE] [--n 30] [--delay 1.0] [--tol 0.5] [--plot hv.png]
+        [--repair [full|near-miss]] [--compare benchmarks/results/hv-repair.json]
     python benchmarks/hv.py --method direct --speeds 0,5,10,15,20,25,30 --heights 2,5,10,20,40,70,110 \
         --tol 2 --workers 2 --plot hv-direct.png   # the direct method's (benchmarks/results/hv-direct.json)
 
 Without --value it uses the cached default value function of the default problem (solved first if absent, as
 ``autorot plan`` does). Prints the boundary table and writes benchmarks/results/hv.json (hv-repair.json with
---repair, the planner's rollout repair of greedy plans that do not land; hv-direct.json with --method direct).
+--repair, the planner's rollout repair of greedy plans that do not land; hv-nearmiss.json with --repair near-miss,
+the classification search of narrowly failed greedy plans; hv-direct.json with --method direct). --compare
+prints the agreement of the coarse verdicts and boundaries with another run's file on the same grid.
 The greedy control of the lock-step batch runs on numba's threads (all cores unless NUMBA_NUM_THREADS is set).
 """
 
@@ -56,12 +59,12 @@ def main() -> None:
         speeds = np.array(args.speeds)
     if args.heights:
         heights = np.array(args.heights)
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     repair = RolloutRepair() if args.repair == "full" else None
     search = NearMissSearch() if args.repair == "near-miss" else None
     res = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
                      method=args.method, workers=args.workers, repair=repair, search=search)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     if args.plot:
         from autorot.plotting import plot_hv
 
@@ -71,7 +74,7 @@ def main() -> None:
     counts = {v: sum(row.count(v) for row in d["verdicts"]) for v in ("safe", "unsafe", "outside_box")}
     summary = {"method": args.method, "repair": args.repair, "numba_threads": numba.get_num_threads(),
                "grid": [len(speeds), len(heights)], "delay_s": args.delay, "tol_m": args.tol,
-               "wall_time_s": wall,
+               "wall_time_s": wall, "cpu_time_s": cpu, "load_average_1min_after": os.getloadavg()[0],
                "evaluations": d["evaluations"], "near_miss_search": d.get("near_miss_search"),
                "verdict_counts": counts, "knee_speed_mps": d["knee_speed_mps"],
                "speeds_mps": d["speeds_mps"], "low_boundary_m": d["low_boundary_m"],
@@ -79,7 +82,7 @@ def main() -> None:
                "value": (args.value or "default cache") if args.method == "ftdp" else None,
                "problem_digest": problem.digest}  # fmt: skip
     sys.stdout.write(f"H-V ({args.method}) {len(speeds)} x {len(heights)}: {d['evaluations']} classifications in "
-                     f"{wall:.1f} s; verdicts "
+                     f"{wall:.1f} s (CPU {cpu:.1f} s, all threads; load average {os.getloadavg()[0]:.1f}); verdicts "
                      f"{counts}; knee {d['knee_speed_mps']}\n")  # fmt: skip
     if d.get("near_miss_search"):
         sys.stdout.write(f"  near-miss search: {d['near_miss_search']}\n")

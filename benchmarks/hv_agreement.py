@@ -3,7 +3,8 @@
 Reads the direct method's diagram (benchmarks/results/hv-direct.json, from ``benchmarks/hv.py --method direct``:
 IPOPT from up to 4 initial guesses per point, a point safe when a certified solution lands), classifies the same
 (height, speed) points with the same entry (power-on level trim, engine failure, the same frozen-control delay)
-by the FT-DP planner, greedy and with its rollout repair, and prints the agreement table.
+by the FT-DP planner, greedy, with its rollout repair and with the near-miss search (NearMissSearch defaults;
+also compared with the repaired verdicts), and prints the agreement tables.
 
     python benchmarks/hv_agreement.py [--value FILE] [--direct benchmarks/results/hv-direct.json]
 
@@ -13,6 +14,7 @@ Writes benchmarks/results/hv-agreement.json.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -23,7 +25,7 @@ import numpy as np
 from autorot.analysis.hv import FTDPClassifier, Verdict
 from autorot.cli import _problem, _value_for
 from autorot.io import write_text_atomic
-from autorot.planning.repair import RolloutRepair
+from autorot.planning.repair import NearMissSearch, RolloutRepair
 
 RESULTS = Path(__file__).parent / "results"
 
@@ -45,8 +47,9 @@ def main() -> None:
     ref = np.array(direct["verdicts"])
     out = {"direct": args.direct, "delay_s": direct["delay_s"], "speeds_mps": speeds.tolist(),
            "heights_m": heights.tolist(), "direct_verdicts": ref.tolist()}  # fmt: skip
-    for name, repair in (("greedy", None), ("repaired", RolloutRepair())):
-        clf = FTDPClassifier(problem=problem, value=value, delay_s=direct["delay_s"], repair=repair)
+    variants = (("greedy", None, None), ("repaired", RolloutRepair(), None), ("near-miss", None, NearMissSearch()))
+    for name, repair, search in variants:
+        clf = FTDPClassifier(problem=problem, value=value, delay_s=direct["delay_s"], repair=repair, search=search)
         t0 = time.perf_counter()
         got = np.array([v.value for v in clf(hh.ravel(), vv.ravel())]).reshape(ref.shape)
         wall = time.perf_counter() - t0
@@ -56,9 +59,17 @@ def main() -> None:
                      "dp_safe_direct_unsafe": int(np.sum((got == "safe") & (ref == "unsafe"))),
                      "dp_unsafe_direct_safe": int(np.sum((got == "unsafe") & (ref == "safe")))}  # fmt: skip
         r = out[name]
-        print(f"FT-DP {name:8s}: agrees with the direct method on {agree} of {r['compared']} points "
+        if name == "near-miss":  # against the full repair, point by point
+            full = np.array(out["repaired"]["verdicts"])
+            r["agree_with_repaired"] = int(np.sum(got == full))
+            r["safe_where_repaired_unsafe"] = int(np.sum((got == "safe") & (full == "unsafe")))
+            r["near_miss_search"] = dataclasses.asdict(clf.searched)
+        print(f"FT-DP {name:9s}: agrees with the direct method on {agree} of {r['compared']} points "
               f"(DP safe / direct unsafe {r['dp_safe_direct_unsafe']}, DP unsafe / direct safe "
               f"{r['dp_unsafe_direct_safe']}), {wall:.1f} s")  # fmt: skip
+        if name == "near-miss":
+            print(f"  with the repaired DP on {r['agree_with_repaired']} of {got.size} points (safe where the repaired "
+                  f"DP is unsafe: {r['safe_where_repaired_unsafe']}); search {r['near_miss_search']}")  # fmt: skip
         print("  speed \\ height " + " ".join(f"{h:6g}" for h in heights))
         for i, v in enumerate(speeds):
             cells = " ".join(f"{(a[0] + b[0]).upper() if a != b else a[0]:>6s}" for a, b in zip(got[i], ref[i],

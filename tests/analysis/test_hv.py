@@ -127,6 +127,74 @@ def test_the_repairing_classifier_is_the_planner_with_its_repair(tiny_value):
     assert np.all(safe_b >= greedy)
 
 
+@pytest.fixture(scope="module")
+def packaged_policy():
+    """The packaged S-58 value function's policy (its greedy plans miss some landings narrowly; the tiny value's
+    all leave the box)."""
+    from autorot.dp import Problem
+    from autorot.io import PACKAGED_VALUE, load_value
+
+    problem = Problem()
+    return problem, load_value(PACKAGED_VALUE, problem).policy(problem)
+
+
+# entries of the 30 x 30 grid (m, m/s): greedy safe; near misses the full repair lands (v_z at touchdown, rotor floor
+# at the ground); a near miss nobody lands; a crash (rotor floor at 20 m); a near miss only the full repair lands
+HV_HEIGHTS = np.array([1.0, 5.103, 1.0, 1.0, 21.517, 5.103])
+HV_SPEEDS = np.array([2.069, 0.0, 1.034, 12.414, 0.0, 27.931])
+
+
+def test_the_near_miss_search_never_calls_safe_what_the_repair_calls_unsafe(packaged_policy):
+    from autorot.planning.repair import NearMissSearch
+
+    problem, policy = packaged_policy
+    search = NearMissSearch()
+    fast = FTDPClassifier(problem=problem, value=policy, search=search)
+    x, _ = fast.entry_states(HV_HEIGHTS, HV_SPEEDS)
+    safe_fast, end_fast = fast.plan_outcomes(x)
+    safe_full = FTDPClassifier(problem=problem, value=policy, repair=search.base).plan_outcomes(x)[0]
+    safe_greedy = FTDPClassifier(problem=problem, value=policy).plan_outcomes(x)[0]
+    assert np.all(safe_fast <= safe_full) and np.all(safe_greedy <= safe_fast)
+    assert fast.searched.searched >= 1 and fast.searched.found >= 1 and fast.searched.found < fast.searched.searched
+    assert (safe_fast & ~safe_greedy).sum() == fast.searched.found  # each landing found turns one point safe
+    # point by point (each greedy plan and its search alone) gives the same verdicts and end states
+    single = FTDPClassifier(problem=problem, value=policy, search=search, batch=False)
+    safe_single, end_single = single.plan_outcomes(x)
+    np.testing.assert_array_equal(safe_fast, safe_single)
+    np.testing.assert_allclose(end_fast, end_single, rtol=1e-9, atol=1e-9)
+    assert single.searched.searched == fast.searched.searched and single.searched.found == fast.searched.found
+
+
+def test_repair_and_search_are_one_or_the_other(tiny_value):
+    from autorot.analysis.hv import hv_diagram
+    from autorot.planning.repair import NearMissSearch, RolloutRepair
+
+    problem, value = tiny_value
+    with pytest.raises(ValueError, match="give repair .* or search .*, not both"):
+        FTDPClassifier(problem=problem, value=value, repair=RolloutRepair(), search=NearMissSearch())
+    with pytest.raises(ValueError, match="not the direct method's"):
+        hv_diagram(problem, None, speeds=[0.0], heights=[5.0, 10.0], method="direct", search=NearMissSearch())
+
+
+def test_hv_cli_near_miss_reports_its_search(tiny_value, tmp_path, capsys):
+    import json
+
+    from autorot.cli import main
+    from autorot.io import SolveSpec, solve_to_file
+
+    problem, _ = tiny_value
+    path = tmp_path / "v.npz"
+    solve_to_file(problem, path, SolveSpec(levels=(4,), r_max=2, iterations_per_level=1))
+    args = ["hv", "--value", str(path), "--speeds", "0,20", "--heights", "5,60", "--delay", "0.5", "--tol", "20"]
+    assert main([*args, "--repair", "near-miss", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert set(r["near_miss_search"]) == {"searched", "continuations", "steps", "found", "seconds"}
+    assert main([*args, "--repair", "near-miss"]) == 0
+    assert "near misses searched for a landing" in capsys.readouterr().out
+    assert main([*args, "--json"]) == 0
+    assert "near_miss_search" not in json.loads(capsys.readouterr().out)
+
+
 def test_outside_the_box_is_reported_not_clamped(tiny_value):
     problem, value = tiny_value
     clf = FTDPClassifier(problem=problem, value=value)
