@@ -16,6 +16,7 @@ The greedy control of the lock-step batch runs on numba's threads (all cores unl
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -47,12 +48,19 @@ def main() -> None:
                          "that do not land; 'near-miss': the classification search (NearMissSearch defaults)")
     ap.add_argument("--compare", help="an H-V results file on the same grid (e.g. benchmarks/results/hv-repair.json): "
                                       "print the coarse verdicts' agreement and the boundary differences")
-    ap.add_argument("--out", help="results file (default benchmarks/results/hv[-repair|-direct].json)")
+    ap.add_argument("--margins", metavar="FILE", help="instead of a diagram: by how much the greedy plans of FILE's "
+                    "coarse grid (e.g. benchmarks/results/hv-repair.json) miss a safe landing, split by FILE's "
+                    "verdict, and which of them NearMissSearch() searches (writes benchmarks/results/hv-margins.json)")
+    ap.add_argument("--out", help="results file (default benchmarks/results/hv[-repair|-nearmiss|-direct].json)")
     ap.add_argument("--speeds", type=_floats_arg, help="speeds, m/s, comma-separated (default: --n up to the box top)")
     ap.add_argument("--heights", type=_floats_arg, help="coarse heights, m, comma-separated (default: --n from 1 m)")
     args = ap.parse_args()
     problem = _problem("s58")
     value = _value_for(problem, args.value) if args.method == "ftdp" else None
+    if args.margins:
+        out = Path(args.out) if args.out else Path(__file__).parent / "results" / "hv-margins.json"
+        write_text_atomic(out, json.dumps(margins(problem, value, args.margins), indent=1) + "\n")
+        return
     speeds = np.linspace(0.0, float(problem.state_upper[1]), args.n)
     heights = np.linspace(1.0, -float(problem.state_lower[0]), args.n)
     if args.speeds:
@@ -95,6 +103,59 @@ def main() -> None:
         args.repair]
     out = Path(args.out) if args.out else Path(__file__).parent / "results" / f"{stem}.json"
     write_text_atomic(out, json.dumps(summary, indent=1) + "\n")
+
+
+def miss(run, problem) -> tuple[str, float]:
+    """How a greedy run fails: the first limit of eq 28 exceeded at touchdown (``failure_reason``'s order) and by
+    how much (m/s, deg, deg/s), or the state through which it left the box and the height there, m."""
+    from autorot.model import State
+    from autorot.planning.repair import failure_reason
+    from autorot.planning.rollout import Termination
+
+    x = run.x[-1]
+    if run.termination is not Termination.TOUCHDOWN:
+        lo, hi = problem.state_lower, problem.state_upper
+        bad = int(np.argmax((x < lo) | (x > hi))) if np.any((x < lo) | (x > hi)) else State.Z
+        return f"{run.termination.value} {State(bad).name}", float(-x[State.Z])
+    over = {"v_z": x[State.VZ] - problem.landing_vz_max, "v_x": abs(x[State.VX]) - problem.landing_vx_max,
+            "theta": np.degrees(abs(x[State.THETA]) - problem.landing_theta_max),
+            "q": np.degrees(abs(x[State.Q]) - problem.landing_q_max)}  # fmt: skip
+    first = failure_reason(run, problem)
+    return f"touchdown {first}", float(over[first])
+
+
+def margins(problem, policy, ref_file: str) -> dict:
+    """Greedy failures of ``ref_file``'s coarse grid by kind: how far off, whether the reference (the full repair)
+    lands them, whether NearMissSearch() searches them; printed."""
+    from autorot.analysis.hv import FTDPClassifier
+    from autorot.planning.rollout import rollout_batch
+
+    ref = json.loads(Path(ref_file).read_text())
+    vv, hh = np.meshgrid(ref["speeds_mps"], ref["heights_m"], indexing="ij")
+    verdict = np.array(ref["verdicts"]).ravel()
+    x, _ = FTDPClassifier(problem=problem, value=policy, delay_s=ref["delay_s"]).entry_states(hh.ravel(), vv.ravel())
+    runs = rollout_batch(x, policy, problem.model, box=(problem.state_lower, problem.state_upper))
+    search, rows = NearMissSearch(), {}
+    for run, v in zip(runs, verdict, strict=True):
+        if problem.is_safe_landing(run.x[-1]) and run.termination.value == "touchdown":
+            continue
+        kind, amount = miss(run, problem)
+        row = rows.setdefault(kind, {"landed_by_ref": [], "not_landed_by_ref": [], "searched_landed": 0,
+                                     "searched_not_landed": 0})  # fmt: skip
+        row["landed_by_ref" if v == "safe" else "not_landed_by_ref"].append(amount)
+        if search.is_near_miss(run, problem):
+            row["searched_landed" if v == "safe" else "searched_not_landed"] += 1
+    sys.stdout.write(f"greedy failures on {ref_file}'s {verdict.size} coarse points, by kind (amount over the limit "
+                     f"of eq 28 at touchdown, or the height where the box was left, m), split by its verdict:\n")
+    for kind, row in sorted(rows.items()):
+        for side in ("landed_by_ref", "not_landed_by_ref"):
+            a = np.array(row[side])
+            q = "" if a.size == 0 else " min/median/90%/max " + "/".join(f"{v:.2f}" for v in
+                                                                            np.percentile(a, [0, 50, 90, 100]))
+            sys.stdout.write(f"  {kind:18s} {side:18s} {a.size:4d}{q}\n")
+        sys.stdout.write(f"  {kind:18s} NearMissSearch() searches {row['searched_landed']} of those landed, "
+                         f"{row['searched_not_landed']} of those not\n")  # fmt: skip
+    return {"reference": ref_file, "search": dataclasses.asdict(search), "kinds": rows}
 
 
 def compared(mine: dict, ref: dict, name: str) -> dict:

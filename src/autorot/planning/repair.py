@@ -214,10 +214,12 @@ class NearMissSearch:
     """Settings of the classification search (module docstring): which failed greedy plans are searched, and
     over which of ``base``'s branch points and first moves, in which order.
 
-    The defaults were chosen on the 599 greedy failures of the 30 x 30 H-V grid (README, H-V diagram): the 115
-    that the full repair lands all miss narrowly (touchdown v_z at most 0.19 m/s, v_x at most 2.3 m/s, theta
-    0.07 deg over the limits of eq 28, or the rotor floor reached under 5 cm above the ground); their landing
-    continuations branch 0.5-4 s before the end, most often 2.5-3.5 s, and mostly hold aft cyclic.
+    The defaults were chosen on the 544 greedy failures of the 30 x 30 H-V grid (``benchmarks/hv.py --margins``;
+    README, H-V diagram): the 115 that the full repair lands all miss narrowly (touchdown v_z at most 0.19 m/s,
+    v_x at most 2.3 m/s, theta 0.07 deg over the limits of eq 28, or the rotor floor reached under 5 cm above
+    the ground), and their landing continuations branch 0.5-4 s before the end, most often 2.5-3.5 s, mostly
+    with aft cyclic. The defaults search 111 of the 115 and 57 of the 429 the repair does not land, over 4 of
+    its 25 first moves and 8 of its 12 branch points (their costs: README).
 
     Parameters
     ----------
