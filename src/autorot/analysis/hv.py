@@ -369,8 +369,8 @@ class FTDPClassifier(_EntryClassifier):
     search : NearMissSearch, optional
         Instead of ``repair``: safe when the greedy plan lands safely or is a near miss for which the cut-down
         search finds a landing continuation (:func:`autorot.planning.repair.near_miss_landings`, batched over
-        the points). Never safe where ``repair=search.base`` is unsafe; what fits the 60 s budget of a 30 x 30
-        diagram with the classic shape (README, H-V diagram).
+        the points). Never safe where ``repair=search.base`` is unsafe; the classic shape at a fraction of the
+        full repair's cost (README, H-V diagram: both measured).
     """
 
     value: FunctionTrain
