@@ -4,9 +4,10 @@ Reads the direct method's diagram (benchmarks/results/hv-direct.json, from ``ben
 IPOPT from up to 4 initial guesses per point, a point safe when a certified solution lands), classifies the same
 (height, speed) points with the same entry (power-on level trim, engine failure, the same frozen-control delay)
 by the FT-DP planner, greedy, with its rollout repair and with the near-miss search (NearMissSearch defaults;
-also compared with the repaired verdicts), and prints the agreement tables.
+also compared with the repaired verdicts), and prints the agreement tables; with --sample N also N random
+entries, greedy and near-miss against the repaired verdicts.
 
-    python benchmarks/hv_agreement.py [--value FILE] [--direct benchmarks/results/hv-direct.json]
+    python benchmarks/hv_agreement.py [--value FILE] [--direct benchmarks/results/hv-direct.json] [--sample N]
 
 Writes benchmarks/results/hv-agreement.json.
 """
@@ -35,6 +36,9 @@ def main() -> None:
     ap.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
     ap.add_argument("--direct", default=str(RESULTS / "hv-direct.json"), help="the direct method's diagram")
     ap.add_argument("--out", default=str(RESULTS / "hv-agreement.json"))
+    ap.add_argument("--sample", type=int, default=0, metavar="N", help="also N random entries (height 1-110 m, "
+                    "speed 0-30 m/s, --seed): greedy and near-miss verdicts against the repaired ones")
+    ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     direct = json.loads(Path(args.direct).read_text())
     problem = _problem("s58")
@@ -76,7 +80,31 @@ def main() -> None:
                                                                                              strict=True))
             print(f"  {v:13g}   {cells}")
     print("s / u: both safe / both unsafe; SU: FT-DP safe, direct unsafe; US: the reverse")
+    if args.sample:
+        out["sample"] = sample_against_repaired(problem, value, args.sample, args.seed, direct["delay_s"])
     write_text_atomic(args.out, json.dumps(out, indent=1) + "\n")
+
+
+def sample_against_repaired(problem, value, n: int, seed: int, delay_s: float) -> dict:
+    """Greedy and near-miss verdicts of ``n`` random entries against the repaired ones; printed."""
+    rng = np.random.default_rng(seed)
+    heights, speeds = rng.uniform(1.0, 110.0, n), rng.uniform(0.0, 30.0, n)
+    got, out = {}, {"seed": seed, "heights_m": heights.tolist(), "speeds_mps": speeds.tolist()}
+    for name, repair, search in (("repaired", RolloutRepair(), None), ("greedy", None, None),
+                                 ("near-miss", None, NearMissSearch())):  # fmt: skip
+        clf = FTDPClassifier(problem=problem, value=value, delay_s=delay_s, repair=repair, search=search)
+        t0 = time.perf_counter()
+        got[name] = np.array([v.value for v in clf(heights, speeds)])
+        wall = time.perf_counter() - t0
+        full = got["repaired"]
+        out[name] = {"verdicts": got[name].tolist(), "wall_time_s": wall, "agree_with_repaired": int(np.sum(got[name]
+                     == full)), "safe_where_repaired_unsafe": int(np.sum((got[name] == "safe") & (full == "unsafe"))),
+                     "unsafe_where_repaired_safe": int(np.sum((got[name] == "unsafe") & (full == "safe")))}  # fmt: skip
+        r = out[name]
+        print(f"{n} random entries (seed {seed}), FT-DP {name:9s}: {int(np.sum(got[name] == 'safe'))} safe, "
+              f"{wall:.1f} s; agrees with the repaired on {r['agree_with_repaired']} (safe where it is unsafe "
+              f"{r['safe_where_repaired_unsafe']}, unsafe where it is safe {r['unsafe_where_repaired_safe']})")
+    return out
 
 
 if __name__ == "__main__":
