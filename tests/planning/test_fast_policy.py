@@ -231,3 +231,19 @@ def test_compiled_rollout_flies_the_step_by_step_rollout_bit_for_bit():
         assert compiled == policy.drift_evaluations - before - compiled > 0
         seen.add(a.termination)
     assert seen == {Termination.TOUCHDOWN, Termination.LEFT_BOX, Termination.TIME_LIMIT}
+
+
+def test_a_plan_compiles_nothing_after_the_policy_is_built():
+    """Every kernel a plan calls is compiled when the policy is built, for the argument types a plan passes
+    (a read-only box, say, is another numba signature): a fresh install's first plan reports plan time, not
+    compilation (README main job)."""
+    problem = Problem()
+    policy = ValuePolicy(problem, TransformedValue(_random_train(problem, seed=2), ValueTransform(kind="log")),
+                         scheme=SemiLagrangian())  # fmt: skip
+    kernels = [getattr(_fast_policy, n) for n in dir(_fast_policy) if hasattr(getattr(_fast_policy, n), "signatures")]
+    kernels += [autorot.model.longitudinal._rk4_batch]
+    before = {k: len(k.signatures) for k in kernels}
+    plan(case_state("1", problem.model.vehicle), problem, policy, t_max=2.0, repair_with=None)
+    assert {k: len(k.signatures) for k in kernels} == before
+    # the closed loop's one caller (CompiledSLPolicy.fly) passes one set of types, whatever ran before
+    assert len(_fast_policy._greedy_rollout.signatures) == 1

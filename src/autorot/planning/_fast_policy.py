@@ -212,14 +212,16 @@ class CompiledSLPolicy:
         """Greedy closed loop from the SI state ``x0`` in one kernel (``rollout``'s loop, the same bits): states
         (k + 1, 6) and SI controls (k, 2) of the k steps of ``dt`` flown, how it ended (:data:`FLYING` after
         ``steps`` steps, :data:`DOWN`, :data:`OUT` of the SI ``box``), and the drift evaluations."""
-        x0 = np.ascontiguousarray(x0, dtype=float)
+        x0 = np.array(x0, dtype=float)
         if x0.shape != (6,) or not np.all(np.isfinite(x0)) or x0[5] <= 0.0 or x0[0] >= 0.0:
             raise ValueError(f"x0 = {x0}: one finite airborne state (z < 0) with a positive rotor speed expected")
         lo, hi = (np.full(6, -np.inf), np.full(6, np.inf)) if box is None else box
         xs, us = np.empty((steps + 1, 6)), np.empty((steps, 2))
         status = np.zeros(2, dtype=np.int64)
-        k, end, drifts = _greedy_rollout(x0, steps, float(dt), np.asarray(lo, dtype=float),
-                                         np.asarray(hi, dtype=float), *self._tables, xs, us, status)  # fmt: skip
+        # fresh writable copies: a read-only box (the problem's) would be another numba signature, compiled
+        # inside the first timed plan instead of at construction
+        k, end, drifts = _greedy_rollout(x0, steps, float(dt), np.array(lo, dtype=float), np.array(hi, dtype=float),
+                                         *self._tables, xs, us, status)  # fmt: skip
         _raise_for(status)
         return xs[: k + 1], us[:k], int(end), int(drifts)
 
