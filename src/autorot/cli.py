@@ -591,8 +591,12 @@ def _cmd_hv(args: argparse.Namespace) -> None:
     problem = _problem(args.vehicle)
     speeds, heights = check_hv_inputs(problem, speeds=args.speeds, heights=args.heights, delay_s=args.delay,
                                       tol_m=args.tol)  # fmt: skip
-    if args.repair and args.method != "ftdp":
+    if args.repair is not None and args.method != "ftdp":
         raise UserError("autorot hv: --repair is the FT-DP planner's (--method ftdp), not the direct method's")
+    # the FT-DP default: the near-miss search (the repaired planner's diagram to 894 of 900 points, within the
+    # issue's 60 s; README, H-V diagram); "none" is the greedy plans alone
+    mode = (args.repair or "near-miss") if args.method == "ftdp" else None
+    mode = None if mode == "none" else mode
     if args.method == "direct":
         _require_casadi("autorot hv: --method direct")
     value = _value_for(problem, args.value) if args.method == "ftdp" else None
@@ -600,12 +604,12 @@ def _cmd_hv(args: argparse.Namespace) -> None:
 
     result = hv_diagram(problem, value, speeds=speeds, heights=heights, delay_s=args.delay, tol_m=args.tol,
                         method=args.method, workers=args.workers,
-                        repair=RolloutRepair() if args.repair == "full" else None,
-                        search=NearMissSearch() if args.repair == "near-miss" else None)  # fmt: skip
+                        repair=RolloutRepair() if mode == "full" else None,
+                        search=NearMissSearch() if mode == "near-miss" else None)  # fmt: skip
     if args.plot:
         from .plotting import plot_hv
 
-        label = {None: "", "full": ", repaired", "near-miss": ", near misses searched"}[args.repair]
+        label = {None: "", "full": ", repaired", "near-miss": ", near misses searched"}[mode]
         plot_hv(result, args.plot, planner=PLANNERS[args.method] + label)
     r = result.to_dict()
 
@@ -616,7 +620,7 @@ def _cmd_hv(args: argparse.Namespace) -> None:
         planner = "the direct method (IPOPT, certified)"
         if args.method == "ftdp":
             planner = "the FT-DP plan" + {None: "", "full": ", repaired where it does not land",
-                                          "near-miss": ", near misses searched for a landing"}[args.repair]
+                                          "near-miss": ", near misses searched for a landing"}[mode]
         lines = [f"H-V diagram ({r['delay_s']:g} s delay, frozen controls, then {planner}), "
                  f"{r['evaluations']} points in {r['compute_time_s']:.1f} s",
                  "  speed (m/s)   low (m)   high (m)"]  # fmt: skip
@@ -652,10 +656,11 @@ def _add_hv(sub) -> None:
                    "planner (default, milliseconds a point) or the direct method (IPOPT, several guesses, seconds a "
                    "point; needs the [direct] extra)")  # fmt: skip
     p.add_argument("--workers", type=_positive_int, default=1, help="--method direct: solver processes (default 1)")
-    p.add_argument("--repair", nargs="?", const="full", choices=("full", "near-miss"), help="--method ftdp: "
-                   "'full' (or bare --repair): repair greedy plans that do not land, as autorot plan does (slower: "
-                   "seconds per unsafe point); 'near-miss': only greedy plans that miss a safe landing narrowly, by "
-                   "a cut-down search that stops at the first landing (never safe where 'full' is unsafe)")  # fmt: skip
+    p.add_argument("--repair", nargs="?", const="full", choices=("near-miss", "full", "none"), help="--method "
+                   "ftdp: 'near-miss' (the default): only greedy plans that miss a safe landing narrowly are "
+                   "searched, by a cut-down search that stops at the first landing (never safe where 'full' is "
+                   "unsafe); 'full' (or bare --repair): repair greedy plans that do not land, as autorot plan does "
+                   "(slower: seconds per unsafe point); 'none': the greedy plans alone")  # fmt: skip
     p.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--plot", help="write the H-V chart (PNG)")

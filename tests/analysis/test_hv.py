@@ -191,8 +191,10 @@ def test_hv_cli_near_miss_reports_its_search(tiny_value, tmp_path, capsys):
     assert set(r["near_miss_search"]) == {"searched", "continuations", "steps", "found", "seconds"}
     assert main([*args, "--repair", "near-miss"]) == 0
     assert "near misses searched for a landing" in capsys.readouterr().out
-    assert main([*args, "--json"]) == 0
+    assert main([*args, "--repair", "none", "--json"]) == 0
     assert "near_miss_search" not in json.loads(capsys.readouterr().out)
+    assert main([*args, "--json"]) == 0  # the CLI's default for the FT-DP planner is the near-miss search
+    assert "near_miss_search" in json.loads(capsys.readouterr().out)
 
 
 def test_outside_the_box_is_reported_not_clamped(tiny_value):
