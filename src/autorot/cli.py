@@ -503,6 +503,7 @@ def _cmd_track(args: argparse.Namespace) -> None:
         raise UserError("autorot track: --replan-rate is for --reference ftdp (a direct solve takes ~1 s)")
     if args.reference == "direct" and args.value is not None:
         raise UserError("autorot track: --value is for --reference ftdp; the direct method needs no value function")
+    gains = _gains_for(args.gains)  # before any slow work
     value = _value_for(problem, args.value) if args.reference == "ftdp" else None
     solver = None
     if args.preset != "problem":
@@ -513,7 +514,7 @@ def _cmd_track(args: argparse.Namespace) -> None:
 
         solver = DirectSolver(problem, DirectOptions.for_6dof())
     result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver,
-                            gains=_gains_for(args.gains), replan_rate_hz=args.replan_rate)  # fmt: skip
+                            gains=gains, replan_rate_hz=args.replan_rate)  # fmt: skip
     if args.plot:
         from .plotting import plot_tracking
 
@@ -686,13 +687,14 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     out = args.out or f"sweep-{config.digest[:12]}{'' if args.replan_rate is None else '-replan'}.nc"
     if importlib.util.find_spec("xarray") is None:  # before any slow work
         raise UserError("autorot sweep: writing the results needs xarray: pip install 'autorot[dist]'")
+    gains = _gains_for(args.gains)  # before any slow work
     if args.planner == "ftdp":
         problem = _problem(args.vehicle)
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
     else:
         planner = mc.ScheduledPlanner()
     flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle, replan_rate_hz=args.replan_rate,
-                                 gains=_gains_for(args.gains))  # fmt: skip
+                                 gains=gains)  # fmt: skip
     with mc.sweep_executor(args.scheduler, args.workers) as executor:
         result = mc.run_sweep(config, flight, executor=executor, progress=not args.no_progress)
     path = result.write(out)
