@@ -8,14 +8,16 @@ flown on the truth model two ways:
 
 * open loop: the greedy plan made on the planning model (``repair_with=None``), its controls replayed step by
   step (the last one held if the plan ends before the ground);
-* feedback: the same greedy policy asked at every step at the truth's state (``rollout`` on the truth model).
+* feedback: the same greedy policy asked at every step at the truth's state (``rollout`` on the truth model);
+* with ``--replan-rate HZ``, replanning: the planner (``plan``: the greedy plan, repaired where it does not land,
+  both on the planning model) from the truth's state at that rate, each plan's controls replayed until the next.
 
 A flight lands when it touches down safely by eqs 21/28 with every state inside the value function's box
-(``planning.repair.lands``; the rotor never below 60 %). The feedback flights are greedy only: the rollout repair
-simulates its continuations on the planning model, which is the mismatch under test. Writes
+(``planning.repair.lands``; the rotor never below 60 %). The feedback flights are greedy only; the replanning
+flights' repairs simulate their continuations on the planning model, which is the mismatch under test. Writes
 benchmarks/results/mismatch.json.
 
-    python benchmarks/mismatch.py [--value FILE] [--states 50] [--seed 0]
+    python benchmarks/mismatch.py [--value FILE] [--states 50] [--seed 0] [--replan-rate 10] [--out FILE]
 """
 
 from __future__ import annotations
@@ -69,13 +71,32 @@ def replay(controls: np.ndarray):
     return policy
 
 
-def flights(x0: np.ndarray, problem: Problem, policy, truth: ModelParams) -> tuple[Rollout, Rollout]:
-    """(open loop, feedback) flights of the start ``x0`` on the ``truth`` model."""
+def replanner(problem: Problem, policy, every: int):
+    """A policy that plans afresh (``plan``: greedy, repaired where it does not land, on the planning model)
+    from the state reached every ``every`` steps and replays that plan's controls in between."""
+    state: dict = {"k": 0, "u": None}
+
+    def act(x: np.ndarray) -> np.ndarray:
+        k = state["k"]
+        if k % every == 0:
+            state["u"], state["k0"] = plan(np.asarray(x, dtype=float), problem, policy).trajectory.u, k
+        state["k"] += 1
+        u = state["u"]
+        return u[min(k - state["k0"], len(u) - 1)]
+
+    return act
+
+
+def flights(x0: np.ndarray, problem: Problem, policy, truth: ModelParams, replan_every: int | None = None
+            ) -> dict[str, Rollout]:  # fmt: skip
+    """The open-loop, feedback (and, with ``replan_every`` steps, replanning) flights of ``x0`` on ``truth``."""
     box = (problem.state_lower, problem.state_upper)
     nominal = plan(x0, problem, policy, repair_with=None).trajectory
-    open_loop = rollout(x0, replay(nominal.u), truth, box=box)
-    feedback = rollout(x0, policy, truth, box=box)
-    return open_loop, feedback
+    runs = {"open_loop": rollout(x0, replay(nominal.u), truth, box=box),
+            "feedback": rollout(x0, policy, truth, box=box)}  # fmt: skip
+    if replan_every is not None:
+        runs["replan"] = rollout(x0, replanner(problem, policy, replan_every), truth, box=box)
+    return runs
 
 
 def main() -> None:
@@ -83,8 +104,11 @@ def main() -> None:
     ap.add_argument("--value", help="value file (default: the default value function)")
     ap.add_argument("--states", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--replan-rate", type=float, metavar="HZ", help="also replan with the planner (greedy plan "
+                    "repaired where it does not land) from the state reached at this rate, replaying each plan")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "mismatch.json"))
     args = ap.parse_args()
+    every = None if args.replan_rate is None else max(1, round(1.0 / (args.replan_rate * 0.05)))
     problem = Problem()
     vf = load_value(args.value, problem) if args.value else default_value(problem, progress=print)
     policy = vf.policy(problem)
@@ -95,10 +119,11 @@ def main() -> None:
     rows, table = {}, []
     for name, factors in {"nominal": {}, **TRUTHS}.items():
         truth = truth_model(problem.model, factors)
-        why = {"open_loop": Counter(), "feedback": Counter()}
+        modes = ("open_loop", "feedback") if every is None else ("open_loop", "feedback", "replan")
+        why = {mode: Counter() for mode in modes}
         per_start = {}
         for label, x0 in starts.items():
-            runs = dict(zip(("open_loop", "feedback"), flights(x0, problem, policy, truth), strict=True))
+            runs = flights(x0, problem, policy, truth, every)
             per_start[label] = {}
             for mode, r in runs.items():
                 reason = failure_reason(r, problem)
@@ -116,8 +141,12 @@ def main() -> None:
         table.append(f"{name:22s} open loop {ol['lands']:3d} / {len(starts)} (paper {ol['paper_lands']} / "
                      f"{len(paper)})   feedback {fb['lands']:3d} / {len(starts)} (paper {fb['paper_lands']} / "
                      f"{len(paper)})   only open loop {only['open_loop']}, only feedback {only['feedback']}")
+        if every is not None:
+            rp = summary["replan"]
+            table[-1] += f"   replan {rp['lands']:3d} / {len(starts)} (paper {rp['paper_lands']} / {len(paper)})"
         print(table[-1], flush=True)
     out = {"meta": {"value": args.value or "default", "states": args.states, "seed": args.seed,
+                    "replan_rate_hz": args.replan_rate,
                     "wall_time_s": time.perf_counter() - t0}, "truths": rows}  # fmt: skip
     write_text_atomic(Path(args.out), json.dumps(out, indent=1) + "\n")
     print(f"wrote {args.out} ({out['meta']['wall_time_s']:.0f} s)")
