@@ -247,3 +247,24 @@ def test_a_plan_compiles_nothing_after_the_policy_is_built():
     assert {k: len(k.signatures) for k in kernels} == before
     # the closed loop's one caller (CompiledSLPolicy.fly) passes one set of types, whatever ran before
     assert len(_fast_policy._greedy_rollout.signatures) == 1
+
+
+def test_compiled_rollout_equals_the_step_by_step_one_over_the_box(rng):
+    """Property check over the whole state box (40 uniform states, 1 s flights; heights in the box's lowest
+    tenth for touchdowns): the one-kernel closed loop is the step-by-step rollout, bit for bit."""
+    from autorot.model import State
+    from autorot.planning.rollout import rollout
+
+    problem = Problem()
+    policy = ValuePolicy(problem, TransformedValue(_random_train(problem, seed=11), ValueTransform(kind="log")),
+                         scheme=SemiLagrangian())  # fmt: skip
+    lo, hi = np.asarray(problem.state_lower), np.asarray(problem.state_upper)
+    box = (lo, hi)
+    x = rng.uniform(lo, hi, (40, 6))
+    x[:10, State.Z] = rng.uniform(0.9 * hi[State.Z] + 0.1 * lo[State.Z], 0.999 * hi[State.Z], 10)  # near the ground
+    x[:, State.Z] = np.minimum(x[:, State.Z], -0.05)  # airborne
+    for x0 in x:
+        a = policy.rollout(x0, t_max=1.0, box=box)
+        b = rollout(x0, policy, problem.model, t_max=1.0, box=box)
+        assert a.termination == b.termination and a.message == b.message
+        assert np.array_equal(a.t, b.t) and np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u)
