@@ -23,9 +23,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from autorot.analysis import montecarlo as mc  # noqa: E402
-from autorot.cli import _problem, _value_for  # noqa: E402
+from autorot.cli import _gains_for, _problem, _value_for  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
-from autorot.tracking.tracker import load_gains  # noqa: E402
 
 
 def _summary(res, args, config) -> dict:
@@ -66,7 +65,7 @@ def main() -> None:
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
     else:
         planner = mc.ScheduledPlanner()
-    gains = None if args.gains is None else load_gains(args.gains)
+    gains = _gains_for(args.gains)
     modes = {"open_loop": None} if args.replan_rate is None else {"open_loop": None, "replan": args.replan_rate}
     results = Path(__file__).parent / "results"
     stem = f"sweep-{args.planner}"

@@ -8,8 +8,8 @@ tie rules (first of equal minima, a zoom only leaves its centre for a strictly b
 step of :func:`~autorot.dp.semilag.sl_step` (adaptive length, Heun or Euler, first ground or face crossing on
 the straight line of the step) and the same objective of :func:`~autorot.dp.semilag.sl_q_values`.
 
-Nothing is typed twice: the dynamics are the model's ``ideal_induced_velocity`` and
-``derivatives_given_inflow`` (numba functions of :mod:`autorot.model.longitudinal` with ``ModelParams.vector``),
+Nothing is typed twice: the dynamics are the model's ``derivative_into`` and ``rk4_into`` (numba functions of
+:mod:`autorot.model.longitudinal` with ``ModelParams.vector``),
 the costs the ``register_jitable`` forms of :mod:`autorot.dp.problem` that the Problem methods also call. What
 is written here is the glue the numpy path spells with array operations: the normalisation of eq 18, the step
 and crossing of ``sl_step``, the multilinear function-train read (``FunctionTrain.evaluate``: clamp to the box,
@@ -46,10 +46,8 @@ from ..dp.transform import TransformedValue
 from ..ft import FunctionTrain
 from ..model import COMPILED_SOURCES as _MODEL_SOURCES
 from ..model.longitudinal import (
-    MAX_ITERATIONS,
     control_scale,
-    derivatives_given_inflow,
-    ideal_induced_velocity,
+    derivative_into,
     rk4_into,
     state_scale,
 )
@@ -309,13 +307,12 @@ def _raise_for(status: NDArray[np.int64]) -> None:
 def _drift(xn, u0, u1, p, f, out):  # pragma: no cover - compiled
     """``Problem.drift``: eq 8 in eq 18 units (x / s -> rhs -> * s); returns True if the inflow solve failed."""
     s = f[_XSCALE : _XSCALE + 6]
-    z, vx, vz, th, q, om = xn[0] / s[0], xn[1] / s[1], xn[2] / s[2], xn[3] / s[3], xn[4] / s[4], xn[5] / s[5]
-    th0, th1s = u0 / f[_USCALE], u1 / f[_USCALE + 1]
-    nu_m, it = ideal_induced_velocity(z, vx, vz, th, om, th0, th1s, p)
-    d = derivatives_given_inflow(z, vx, vz, th, q, om, th0, th1s, nu_m, p)
     for k in range(6):
-        out[k] = d[k] * s[k]
-    return it > MAX_ITERATIONS
+        out[k] = xn[k] / s[k]  # the SI state, in place: derivative_into reads it all before it writes
+    bad = derivative_into(out, u0 / f[_USCALE], u1 / f[_USCALE + 1], p, out)
+    for k in range(6):
+        out[k] *= s[k]
+    return bad
 
 
 @numba.njit(**_JIT)
