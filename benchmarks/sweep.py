@@ -1,12 +1,16 @@
 """Monte-Carlo sweep of the closed loop (plan, then 6-DOF + ADRC tracker): safe rate, Wilson CI, causes, timing.
 
     python benchmarks/sweep.py [--runs 200] [--workers 2] [--scheduler tcp://host:8786] [--planner ftdp|scheduled]
-                               [--value FILE] [--seed 0] [--replan-rate 10] [--gains FILE] [--plot sweep.png]
+                               [--value FILE] [--seed 0] [--replan-rate 10] [--feedback] [--rotor-floor 60]
+                               [--gains FILE] [--plot sweep.png]
 
-With --replan-rate the same runs (the same seed: the same draws) are flown twice, open loop and replanning, and
-compared run by run.
+With --replan-rate and/or --feedback the same runs (the same seed: the same draws) are flown again, replanning at
+that rate and/or under the value function's feedback (autorot.tracking.feedback), and compared run by run with
+the open-loop flights. The verdict's rotor floor is --rotor-floor (default 60 %, the planning box); every summary
+also counts the runs that are safe with the paper's 70 % floor.
 
-Writes the runs to benchmarks/results/sweep-<planner>.nc and the summary to benchmarks/results/sweep-<planner>.json.
+Writes the runs to benchmarks/results/sweep-<planner>[-replan|-feedback].nc and the summary to
+benchmarks/results/sweep-<planner>[-replan][-feedback].json.
 A closed-loop run costs ~5 s on one core here (6-DOF trim ~3 s, ~10 s of flight), so 200 runs take ~10 min on
 two workers.
 """
@@ -23,26 +27,29 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from autorot.analysis import montecarlo as mc  # noqa: E402
-from autorot.cli import _gains_for, _problem, _value_for  # noqa: E402
+from autorot.cli import _gains_for, _limits_for, _problem, _value_for  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
+from autorot.tracking.feedback import FeedbackOptions  # noqa: E402
 
 
 def _summary(res, args, config) -> dict:
     s = res.summary()
     per_run = sorted(o.wall_time for o in res.outcomes)
+    strict = sum(o.landed_safely and o.min_rotor_fraction >= 0.70 for o in res.outcomes)
     return {"runs": s.runs, "safe": s.safe, "safe_rate": s.safe_rate, "ci95": list(s.ci95), "failures": s.failures,
+            "rotor_floor_pct": args.rotor_floor, "safe_with_70pct_rotor_floor": strict,
             "wall_time_s": res.wall_time_s, "median_run_wall_s": per_run[len(per_run) // 2], "workers": args.workers,
             "scheduler": args.scheduler, "config": config.to_dict(), "config_hash": config.digest,
             "flight": res.flight}  # fmt: skip
 
 
-def paired(open_loop, replan) -> dict:
+def paired(open_loop, other, name: str = "replan") -> dict:
     """Run-by-run comparison of two sweeps of the same draws: safe in one only, in both, in neither."""
     a = [o.landed_safely for o in open_loop.outcomes]
-    b = [o.landed_safely for o in replan.outcomes]
+    b = [o.landed_safely for o in other.outcomes]
     return {"both_safe": sum(x and y for x, y in zip(a, b, strict=True)),
             "open_loop_only": sum(x and not y for x, y in zip(a, b, strict=True)),
-            "replan_only": sum(y and not x for x, y in zip(a, b, strict=True)),
+            f"{name}_only": sum(y and not x for x, y in zip(a, b, strict=True)),
             "neither": sum(not x and not y for x, y in zip(a, b, strict=True))}  # fmt: skip
 
 
@@ -56,6 +63,10 @@ def main() -> None:
     ap.add_argument("--value")
     ap.add_argument("--replan-rate", type=float, metavar="HZ",
                     help="also fly the same runs replanning at this rate, and compare run by run")  # fmt: skip
+    ap.add_argument("--feedback", action="store_true",
+                    help="also fly the same runs under the value function's feedback, and compare run by run")
+    ap.add_argument("--rotor-floor", type=float, default=60.0, metavar="PCT",
+                    help="rotor-speed floor of the verdict, %% of nominal (default 60)")
     ap.add_argument("--gains", help="tracker gain set (TOML; default: the packaged one)")
     ap.add_argument("--plot")
     args = ap.parse_args()
@@ -66,27 +77,38 @@ def main() -> None:
     else:
         planner = mc.ScheduledPlanner()
     gains = _gains_for(args.gains)
-    modes = {"open_loop": None} if args.replan_rate is None else {"open_loop": None, "replan": args.replan_rate}
+    limits = _limits_for(args.rotor_floor)
+    if args.feedback and args.planner != "ftdp":
+        ap.error("--feedback flies the FT-DP value function (--planner ftdp)")
+    modes: dict[str, dict] = {"open_loop": {}}
+    if args.replan_rate is not None:
+        modes["replan"] = {"replan_rate_hz": args.replan_rate}
+    if args.feedback:
+        modes["feedback"] = {"feedback": FeedbackOptions()}
     results = Path(__file__).parent / "results"
     stem = f"sweep-{args.planner}"
     out, sweeps = {}, {}
-    for mode, rate in modes.items():
-        flight = mc.ClosedLoopFlight(planner=planner, replan_rate_hz=rate, gains=gains)
+    for mode, kw in modes.items():
+        suffix = "" if mode == "open_loop" else f"-{mode}"
+        flight = mc.ClosedLoopFlight(planner=planner, gains=gains, limits=limits, **kw)
         with mc.sweep_executor(args.scheduler, args.workers) as ex:
             res = mc.run_sweep(config, flight, executor=ex, progress=True)
-        res.write(results / f"{stem}{'' if rate is None else '-replan'}.nc")
+        res.write(results / f"{stem}{suffix}.nc")
         if args.plot:
             from autorot.plotting import plot_sweep
 
             fig = Path(args.plot)
-            plot_sweep(res, fig if rate is None else fig.with_name(f"{fig.stem}-replan{fig.suffix}"))
+            plot_sweep(res, fig.with_name(f"{fig.stem}{suffix}{fig.suffix}"))
         sweeps[mode], out[mode] = res, _summary(res, args, config)
-        sys.stdout.write(f"{mode}{'' if rate is None else f' ({rate:g} Hz)'}: {res.summary().table()}\n"
-                         f"  {res.wall_time_s:.0f} s wall\n")  # fmt: skip
-    if len(sweeps) == 2:
-        out["paired"] = paired(sweeps["open_loop"], sweeps["replan"])
-        sys.stdout.write(f"same runs, open loop vs replanning: {out['paired']}\n")
-    name = stem + ("" if args.replan_rate is None else "-replan")
+        label = {"open_loop": "open loop", "replan": f"replanning ({args.replan_rate} Hz)",
+                 "feedback": "value-function feedback"}[mode]  # fmt: skip
+        sys.stdout.write(f"{label}: {res.summary().table()}\n  safe with the 70 % rotor floor: "
+                         f"{out[mode]['safe_with_70pct_rotor_floor']}; {res.wall_time_s:.0f} s wall\n")  # fmt: skip
+    for mode in sweeps:
+        if mode != "open_loop":
+            out[f"paired_{mode}"] = paired(sweeps["open_loop"], sweeps[mode], mode)
+            sys.stdout.write(f"same runs, open loop vs {mode}: {out[f'paired_{mode}']}\n")
+    name = stem + "".join(f"-{m}" for m in modes if m != "open_loop")
     write_text_atomic(results / f"{name}.json", json.dumps(out if len(out) > 1 else out["open_loop"], indent=1) + "\n")
 
 

@@ -181,6 +181,8 @@ def test_compare_missing_snopt_is_one_line(capsys):
         (["sweep", "--runs", "0"], "runs = 0"),
         (["sweep", "--runs", "2", "--workers", "-1"], "--workers -1"),
         (["sweep", "--runs", "2", "--planner", "magic"], "invalid choice: 'magic'"),
+        (["sweep", "--runs", "2", "--feedback", "--planner", "scheduled"], "--feedback flies the FT-DP value"),
+        (["sweep", "--runs", "2", "--rotor-floor", "120"], "--rotor-floor 120: must be in (0, 100]"),
         (["hv", "--delay", "-1"], "delay = -1.0 s"),
         (["hv", "--speeds", "70"], "speed 70 m/s"),
         (["hv", "--speeds", "5,x"], "'x' is not a number"),
@@ -239,12 +241,31 @@ def test_track_help_names_the_reference_sources():
         (["track", "--case", "1", "--value", "/nonexistent/v.npz"], "does not exist"),
         (["track"], "one of the arguments --case --state is required"),
         (["track", "--case", "1", "--gains", "/nonexistent/gains.toml"], "gains file '/nonexistent/gains.toml' not"),
+        (["track", "--case", "1", "--feedback", "--replan-rate", "10"], "--replan-rate does not apply"),
+        (["track", "--case", "1", "--feedback", "--reference", "direct"], "--reference direct does not apply"),
+        (["track", "--case", "1", "--rotor-floor", "0"], "--rotor-floor 0: must be in (0, 100]"),
+        (["track", "--case", "1", "--rotor-floor", "nan"], "nan"),
     ],
 )
 def test_track_bad_input_is_one_line_and_nonzero(capsys, argv, needle):
     code, out, err = run(capsys, *argv)
     assert code == 2 and out == ""
     assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_track_feedback_lands_case_6a_json_and_plot(capsys, tmp_path):
+    """The value function as feedback on the 6-DOF model (autorot.tracking.feedback; tests/tracking/test_feedback)."""
+    png = tmp_path / "fb.png"
+    code, out, err = run(capsys, "track", "--case", "6a", "--feedback", "--plot", str(png), "--json")
+    assert code == 0, err
+    r = json.loads(out)
+    assert {"touchdown", "landed_safely", "min_rotor_pct", "sim_time_s", "wall_time_s", "feedback"} <= set(r)
+    assert r["landed_safely"] is True and r["feedback"]["policy_calls"] > 100
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    code, out, err = run(capsys, "track", "--case", "6a", "--feedback", "--rotor-floor", "70")
+    assert code == 0, err
+    assert out.startswith("NOT a safe landing") and "(floor 70 %)" in out  # the rotor ends near 64 %
 
 
 def test_hv_by_the_direct_method(capsys):

@@ -499,6 +499,10 @@ def _cmd_track(args: argparse.Namespace) -> None:
     problem = _problem(args.vehicle)
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)  # before any slow work
     _check_replan_rate(args.replan_rate)
+    limits = _limits_for(args.rotor_floor)
+    if args.feedback:
+        _cmd_track_feedback(args, problem, x0, limits)
+        return
     if args.replan_rate is not None and args.reference != "ftdp":
         raise UserError("autorot track: --replan-rate is for --reference ftdp (a direct solve takes ~1 s)")
     if args.reference == "direct" and args.value is not None:
@@ -514,7 +518,7 @@ def _cmd_track(args: argparse.Namespace) -> None:
 
         solver = DirectSolver(problem, DirectOptions.for_6dof())
     result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver,
-                            gains=gains, replan_rate_hz=args.replan_rate)  # fmt: skip
+                            gains=gains, replan_rate_hz=args.replan_rate, safe=limits)  # fmt: skip
     if args.plot:
         from .plotting import plot_tracking
 
@@ -548,6 +552,61 @@ def _cmd_track(args: argparse.Namespace) -> None:
     _emit(r, args.json, human)
 
 
+def _limits_for(rotor_floor_pct: float):
+    """The safe-landing criteria with the rotor floor ``rotor_floor_pct`` (percent of the nominal speed)."""
+    from .tracking.tracker import SafeLandingLimits
+
+    if not (math.isfinite(rotor_floor_pct) and 0.0 < rotor_floor_pct <= 100.0):
+        raise UserError(f"--rotor-floor {rotor_floor_pct:g}: must be in (0, 100] % of the nominal rotor speed")
+    return SafeLandingLimits(rotor=rotor_floor_pct / 100.0)
+
+
+def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> None:
+    """``autorot track --feedback``: the value function's greedy policy as feedback on the 6-DOF model."""
+    from .planning.planner import plan
+    from .tracking.feedback import fly_feedback
+
+    for flag, bad in (("--reference direct", args.reference != "ftdp"), ("--replan-rate", args.replan_rate is not None),
+                      ("--preset", args.preset != "problem")):  # fmt: skip
+        if bad:
+            raise UserError(f"autorot track: --feedback flies the value function itself; {flag} does not apply")
+    gains = _gains_for(args.gains)  # before any slow work
+    policy = _value_for(problem, args.value)
+    result = fly_feedback(policy, problem.model.vehicle, speed=float(x0[1]), height=-float(x0[0]), gains=gains,
+                          safe=limits)  # fmt: skip
+    if args.plot:
+        from .plotting import plot_feedback
+
+        label = f"case {args.case}" if args.case else "state"
+        plot_feedback(result, args.plot, plan=plan(x0, problem, policy).trajectory, rotor_floor_pct=args.rotor_floor,
+                      rotor_speed_nominal=problem.model.vehicle.rotor_speed_nominal,
+                      title=f"{label}: the value function's policy as feedback on the 6-DOF model")  # fmt: skip
+    r = result.to_dict()
+
+    def human(r: dict) -> str:
+        td, fb = r["touchdown"], r["feedback"]
+        head = "SAFE landing" if r["landed_safely"] else "NOT a safe landing"
+        lines = [f"{head} on the 6-DOF model (value-function feedback every {1e3 * fb['policy_period_s']:.0f} ms; "
+                 f"{r['sim_time_s']:.2f} s flown in {r['wall_time_s']:.1f} s)"]  # fmt: skip
+        if td is None:
+            lines.append("  no touchdown within the run")
+        else:
+            lines.append(f"  touchdown v_xb {td['vxb_mps']:.2f} m/s, v_yb {td['vyb_mps']:.2f} m/s, "
+                         f"v_z {td['vz_mps']:.2f} m/s, phi {td['phi_deg']:.2f} deg, theta {td['theta_deg']:.2f} deg, "
+                         f"rotor {td['rotor_pct']:.1f} %")  # fmt: skip
+        ms = fb["policy_ms_mean"]
+        lines.append(f"  minimum rotor speed {r['min_rotor_pct']:.1f} % (floor {args.rotor_floor:g} %); "
+                     f"{fb['policy_calls']} policy calls" + ("" if ms is None else f", {ms:.2f} ms each")
+                     + f", {fb['clamped_calls']} at a state clamped into the box")  # fmt: skip
+        return "\n".join(lines)
+
+    _emit(r, args.json, human)
+
+
+ROTOR_FLOOR_HELP = ("rotor-speed floor of the safe-landing verdict, %% of nominal (default 60: the planning box; "
+                    "the paper's SQP used 70)")
+
+
 def _add_track(sub) -> None:
     from .analysis.fly import REFERENCES
 
@@ -572,6 +631,10 @@ def _add_track(sub) -> None:
     p.add_argument("--replan-rate", type=float, metavar="HZ",
                    help="--reference ftdp: replan from the current 6-DOF state at this rate while tracking "
                         "(1-100 Hz; default: fly the first plan open loop)")  # fmt: skip
+    p.add_argument("--feedback", action="store_true",
+                   help="fly the value function's greedy policy as feedback instead of tracking a plan (replanning "
+                        "every 0.05 s, the first step of each plan flown; autorot.tracking.feedback)")  # fmt: skip
+    p.add_argument("--rotor-floor", type=_finite_float, default=60.0, metavar="PCT", help=ROTOR_FLOOR_HELP)
     p.add_argument("--gains", help=GAINS_HELP)
     p.add_argument("--plot", help="write the paper's Fig. 7 for the flight (PNG)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -684,7 +747,12 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     if args.workers is not None and args.workers < 0:
         raise UserError(f"--workers {args.workers}: must be >= 0 (0: run in this process)")
     _check_replan_rate(args.replan_rate)
-    out = args.out or f"sweep-{config.digest[:12]}{'' if args.replan_rate is None else '-replan'}.nc"
+    limits = _limits_for(args.rotor_floor)
+    if args.feedback and (args.replan_rate is not None or args.planner != "ftdp"):
+        raise UserError("autorot sweep: --feedback flies the FT-DP value function itself (--planner ftdp, no "
+                        "--replan-rate)")  # fmt: skip
+    tag = "-feedback" if args.feedback else ("" if args.replan_rate is None else "-replan")
+    out = args.out or f"sweep-{config.digest[:12]}{tag}.nc"
     if importlib.util.find_spec("xarray") is None:  # before any slow work
         raise UserError("autorot sweep: writing the results needs xarray: pip install 'autorot[dist]'")
     gains = _gains_for(args.gains)  # before any slow work
@@ -693,8 +761,11 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
     else:
         planner = mc.ScheduledPlanner()
+    from .tracking.feedback import FeedbackOptions
+
     flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle, replan_rate_hz=args.replan_rate,
-                                 gains=gains)  # fmt: skip
+                                 gains=gains, limits=limits,
+                                 feedback=FeedbackOptions() if args.feedback else None)  # fmt: skip
     with mc.sweep_executor(args.scheduler, args.workers) as executor:
         result = mc.run_sweep(config, flight, executor=executor, progress=not args.no_progress)
     path = result.write(out)
@@ -725,9 +796,13 @@ def _add_sweep(sub) -> None:
     p.add_argument("--replan-rate", type=float, metavar="HZ",
                    help="replan from the current 6-DOF state at this rate while tracking (1-100 Hz; default: "
                         "fly the first plan open loop)")  # fmt: skip
+    p.add_argument("--feedback", action="store_true",
+                   help="fly the value function's greedy policy as feedback instead of tracking a plan (see autorot "
+                        "track --feedback)")  # fmt: skip
+    p.add_argument("--rotor-floor", type=_finite_float, default=60.0, metavar="PCT", help=ROTOR_FLOOR_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--gains", help=GAINS_HELP)
-    p.add_argument("--out", help="results file (netCDF; default sweep-<config hash>[-replan].nc)")
+    p.add_argument("--out", help="results file (netCDF; default sweep-<config hash>[-replan|-feedback].nc)")
     p.add_argument("--plot", help="write the touchdown scatter against the limits (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -392,3 +392,69 @@ def plot_sweep(result, path=None, *, title=None):
     if path is not None:
         save_figure(fig, path)
     return fig
+
+
+def plot_feedback(result, path=None, *, plan=None, rotor_speed_nominal=None, rotor_floor_pct=60.0, title=None):
+    """A 6-DOF flight under the value function's feedback (:func:`autorot.tracking.feedback.fly_feedback`).
+
+    Panels (2 x 2, edge units, against time after the engine failure): height of the lowest wheel; earth
+    velocities v_x (forward) and v_z (down); pitch attitude and collective; rotor speed with the verdict's floor.
+    Black: the 6-DOF flight; red dashed: ``plan`` (a :class:`~autorot.planning.Trajectory`, e.g. the 3-DOF plan
+    from the same start), for comparison, its rotor speed in percent of ``rotor_speed_nominal`` (rad/s; needed to
+    draw it); a blue line at the slow-landing reset; grey: the verdict's rotor floor ``rotor_floor_pct``. Saves
+    atomically when ``path`` is given.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import numpy as np
+
+    from .sim6dof import Control
+
+    plt = _pyplot()
+    hist = result.history
+    t = hist.t
+    v = hist.earth_velocity
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
+    a = ax[0, 0]
+    a.plot(t, hist.height, "k-", lw=1.2, label="6-DOF, lowest wheel")
+    if plan is not None:
+        a.plot(plan.t, -plan.x[:, 0], "r--", lw=1.0, label="3-DOF plan from the start")
+    a.set_ylabel("height (m)")
+    a = ax[0, 1]
+    a.plot(t, v[:, 0], "k-", lw=1.2, label=r"$v_x$ (6-DOF)")
+    a.plot(t, v[:, 2], "k--", lw=1.2, label=r"$v_z$ (6-DOF)")
+    if plan is not None:
+        a.plot(plan.t, plan.x[:, 1], "r-", lw=0.9, label=r"$v_x$ plan")
+        a.plot(plan.t, plan.x[:, 2], "r--", lw=0.9, label=r"$v_z$ plan")
+    a.set_ylabel("earth velocity (m/s)")
+    a = ax[1, 0]
+    a.plot(t, np.degrees(hist.euler[:, 1]), "k-", lw=1.2, label=r"$\theta$ (6-DOF)")
+    a.plot(t, np.degrees(hist.u[:, Control.COLLECTIVE]), "k:", lw=1.2, label=r"collective $\theta_0$ (6-DOF)")
+    if plan is not None:
+        a.plot(plan.t, np.degrees(plan.x[:, 3]), "r-", lw=0.9, label=r"$\theta$ plan")
+        a.plot(plan.t[: len(plan.u)], np.degrees(plan.u[:, 0]), "r:", lw=0.9, label=r"$\theta_0$ plan (3-DOF)")
+    a.set_ylabel("angle (deg)")
+    a = ax[1, 1]
+    a.plot(t, 100.0 * hist.rotor_fraction, "k-", lw=1.2, label="6-DOF")
+    if plan is not None and rotor_speed_nominal:
+        a.plot(plan.t, 100.0 * plan.x[:, 5] / rotor_speed_nominal, "r--", lw=1.0, label="plan")
+    a.axhline(rotor_floor_pct, color="0.6", lw=0.8, ls=":", label="verdict's floor")
+    a.set_ylabel(r"rotor speed (% $\Omega_0$)")
+    for a in ax[1]:
+        a.set_xlabel("time after engine failure (s)")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+        if result.reset_time is not None:
+            a.axvline(result.reset_time, color="b", lw=0.8)
+    d = result.to_dict()
+    td = d["touchdown"]
+    summary = ("no touchdown" if td is None else f"touchdown v_z {td['vz_mps']:.2f} m/s, v_xb {td['vxb_mps']:.2f} m/s, "
+               f"θ {td['theta_deg']:.1f}°, φ {td['phi_deg']:.1f}°")  # fmt: skip
+    fig.suptitle(f"{title or '6-DOF flight under value-function feedback'}: {summary}; "
+                 f"{'safe' if d['landed_safely'] else 'NOT safe'}, min rotor {d['min_rotor_pct']:.0f} %", fontsize=10)
+    if path is not None:
+        save_figure(fig, path)
+    return fig

@@ -214,3 +214,29 @@ def test_a_flights_gain_set_is_used_and_recorded(vehicle, model):
     assert a.describe()["tracker_gains"] == mc.gains_digest(None) != b.describe()["tracker_gains"]
     oa, ob = a(run), b(run)
     assert math.isfinite(oa.vz) and math.isfinite(ob.vz) and oa.vz != ob.vz
+
+
+def test_feedback_flight_is_validated_described_and_flown():
+    """ClosedLoopFlight(feedback=...) flies the value function itself: one run after a 0.3 s delay in wind."""
+    from autorot.dp import Problem
+    from autorot.io import PACKAGED_VALUE, load_value
+    from autorot.tracking.feedback import FeedbackOptions
+
+    problem = Problem()
+    planner = mc.FTDPPlanner(problem=problem, value=load_value(PACKAGED_VALUE, problem).policy(problem))
+    with pytest.raises(ValueError, match="needs an FTDPPlanner"):
+        mc.ClosedLoopFlight(planner=mc.ScheduledPlanner(), feedback=FeedbackOptions())
+    with pytest.raises(ValueError, match="replan_rate_hz None"):
+        mc.ClosedLoopFlight(planner=planner, feedback=FeedbackOptions(), replan_rate_hz=10.0)
+    flight = mc.ClosedLoopFlight(planner=planner, feedback=FeedbackOptions())
+    d = flight.describe()
+    assert d["flight"] == "closed_loop_6dof_policy_feedback" and d["feedback_height"] == "wheel"
+    assert mc.ClosedLoopFlight(planner=planner).describe()["flight"] == "closed_loop_6dof_adrc"
+    run = dataclasses.replace(mc.draw_run(mc.SweepConfig(runs=1, seed=5), 0), delay=0.3, speed=20.0, height=50.0)
+    out = flight(run)
+    assert out.index == 0 and out.cause in mc.CAUSES and out.landed_safely == (out.cause == "safe")
+    assert out.cause not in ("no_touchdown", "nonfinite") and out.touchdown_t > 0.3
+    # one policy call per 0.053 s of flight after the delay, each well under a millisecond
+    assert out.replans == pytest.approx((out.touchdown_t - 0.3) / 0.0532, abs=2)
+    assert 0.0 < out.plan_time < 0.05
+    assert out.min_rotor_fraction <= out.rotor_fraction

@@ -85,7 +85,7 @@ def test_ftdp_plan_of_the_6dof_case_lands_safely(ftdp_landing):
     td = ftdp_landing.touchdown
     assert td is not None
     _report(ftdp_landing, "6dof FT-DP plan")
-    lim = SafeLandingLimits()
+    lim = SafeLandingLimits(rotor=0.70)  # this landing keeps the paper's SQP floor too (the default is 60 %)
     assert td.vz <= lim.vz  # paper eq 28: v_z <= 2 m/s
     assert abs(td.vxb) <= lim.vx  # |v_x| <= 3 m/s
     assert abs(td.theta) <= lim.theta and abs(td.phi) <= lim.phi  # |θ| <= 12°, |φ| <= 10°
@@ -123,7 +123,7 @@ def test_reference_is_the_papers_case_and_lands_in_the_3dof_model(landing):
 def test_touchdown_meets_the_descent_attitude_and_rotor_criteria(landing):
     td = landing.touchdown
     assert td is not None
-    lim = SafeLandingLimits()
+    lim = SafeLandingLimits(rotor=0.70)  # the paper's SQP floor, stricter than the default 60 %
     _report(landing, "scheduled reference, session-5 gains")
     assert td.vz <= lim.vz  # paper eq 28: v_z <= 2 m/s
     assert abs(td.theta) <= lim.theta and abs(td.phi) <= lim.phi  # |θ| <= 12°, |φ| <= 10°

@@ -35,7 +35,7 @@ from ..planning import Trajectory
 from ..planning.planner import check_initial_state, plan
 from ..sim6dof import HelicopterModel, TrimResult
 from ..tracking.replan import Replanner
-from ..tracking.tracker import TrackerGains, TrackResult, track
+from ..tracking.tracker import SafeLandingLimits, TrackerGains, TrackResult, track
 
 __all__ = ["REFERENCES", "FlyError", "FlyResult", "plan_and_track", "plan_reference"]
 
@@ -153,6 +153,7 @@ def plan_and_track(
     model: HelicopterModel | None = None,
     trim: TrimResult | None = None,
     replan_rate_hz: float | None = None,
+    safe: SafeLandingLimits | None = None,
 ) -> FlyResult:
     """Plan a landing from ``x0`` and fly it with the ADRC tracker on the 6-DOF model (``autorot track``).
 
@@ -176,6 +177,8 @@ def plan_and_track(
     replan_rate_hz : float, optional
         Replan from the current 6-DOF state at this rate while tracking (:mod:`autorot.tracking.replan`;
         ``"ftdp"`` only: a direct solve takes ~1 s, ten 10 Hz cycles). ``None``: fly the open-loop plan.
+    safe : SafeLandingLimits, optional
+        The verdict's criteria (default: the tracker's, eq 28, |φ| ≤ 10°, rotor ≥ 60 %).
 
     Returns
     -------
@@ -193,6 +196,7 @@ def plan_and_track(
 
         model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
         replanner = Replanner(FTDPPlanner(problem=problem, value=value).greedy(), model, replan_rate_hz)
-    tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim, replanner=replanner)
+    tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim, replanner=replanner,
+                    safe=safe)
     return FlyResult(reference=reference, initial_state=np.asarray(trajectory.x[0], dtype=float),
                      reference_landed_safely=safe3, plan_time_s=t_plan, tracked=tracked)  # fmt: skip

@@ -62,6 +62,7 @@ from ..planning.policy import ValuePolicy
 from ..planning.repair import RolloutRepair
 from ..sim6dof import FrozenControls, HelicopterModel, Mode, Simulator, State, initial_state, trim_level_flight
 from ..sim6dof.rigid_body import quat_to_dcm
+from ..tracking.feedback import FeedbackOptions, fly_feedback
 from ..tracking.replan import Replanner, three_dof_state
 from ..tracking.tracker import SafeLandingLimits, TrackerError, TrackerGains, load_gains, track
 from ..vehicle import Vehicle, load_vehicle
@@ -416,6 +417,10 @@ class ClosedLoopFlight:
         (:mod:`autorot.tracking.replan`); None flies the first plan open loop.
     gains : TrackerGains or None
         The tracker's gain set (None: the packaged one); its digest goes into the results' attributes.
+    feedback : FeedbackOptions or None
+        Fly the planner's value function as feedback instead of tracking a plan (:mod:`autorot.tracking.feedback`:
+        replanning every 0.05 s, the first step of each plan flown); needs an :class:`FTDPPlanner`, excludes
+        ``replan_rate_hz``. None: plan, then track.
     """
 
     planner: Callable[[np.ndarray], Trajectory]
@@ -424,11 +429,24 @@ class ClosedLoopFlight:
     limits: SafeLandingLimits = field(default_factory=SafeLandingLimits)
     replan_rate_hz: float | None = None
     gains: TrackerGains | None = None
+    feedback: FeedbackOptions | None = None
+
+    def __post_init__(self) -> None:
+        if self.feedback is not None:
+            if not isinstance(self.feedback, FeedbackOptions):
+                raise ValueError(f"feedback must be a FeedbackOptions or None, got {type(self.feedback).__name__}")
+            if not isinstance(self.planner, FTDPPlanner):
+                raise ValueError("feedback flight needs an FTDPPlanner (a value function), got "
+                                 f"{type(self.planner).__name__}")  # fmt: skip
+            if self.replan_rate_hz is not None:
+                raise ValueError("feedback flight replans every policy period; leave replan_rate_hz None")
 
     def describe(self) -> dict[str, Any]:
         d = getattr(self.planner, "describe", None)
-        return {"flight": "closed_loop_6dof_adrc", "vehicle": self.vehicle, "extra_time_s": self.extra_time_s,
-                "replan_rate_hz": self.replan_rate_hz, "tracker_gains": gains_digest(self.gains),
+        kind = "closed_loop_6dof_adrc" if self.feedback is None else "closed_loop_6dof_policy_feedback"
+        extra = {} if self.feedback is None else {"feedback_" + k: v for k, v in asdict(self.feedback).items()}
+        return {"flight": kind, "vehicle": self.vehicle, "extra_time_s": self.extra_time_s,
+                "replan_rate_hz": self.replan_rate_hz, "tracker_gains": gains_digest(self.gains), **extra,
                 **(d() if callable(d) else {"planner": repr(self.planner)})}  # fmt: skip
 
     def __call__(self, run: RunConfig) -> RunOutcome:
@@ -459,6 +477,8 @@ class ClosedLoopFlight:
                 cause = classify(self.limits, td, min_rotor) if td is not None else "nonfinite"
                 return self._outcome(run, cause, td, min_rotor, "during the entry delay", t_start, 0.0)
             x = hist.x[-1].copy()
+        if self.feedback is not None:
+            return self._fly_feedback(run, vehicle, model, trim, x, min_rotor, t_start)
         x3 = three_dof_state(x, model)
         t_plan = time.perf_counter()
         try:
@@ -489,6 +509,27 @@ class ClosedLoopFlight:
                              plan_termination=trajectory.termination.value, plan_time=plan_time,
                              rms_height_error=res.rms_tracking_error["height_m"],
                              replans=0 if res.replan is None else len(res.replan.adopted_t))  # fmt: skip
+
+    def _fly_feedback(self, run: RunConfig, vehicle: Vehicle, model: HelicopterModel, trim, x: np.ndarray,
+                      min_rotor: float, t_start: float) -> RunOutcome:  # fmt: skip
+        """Step 3-4 with the value function as feedback (:func:`autorot.tracking.feedback.fly_feedback`)."""
+        from ..planning.policy import ValuePolicy
+
+        planner = self.planner
+        assert isinstance(planner, FTDPPlanner)  # __post_init__
+        value = planner.value
+        policy = value if isinstance(value, ValuePolicy) else ValuePolicy(planner.problem, value)
+        # as long as the plan-then-track flight may fly: the planner's 40 s limit and the extra time
+        res = fly_feedback(policy, vehicle, gains=self.gains, options=self.feedback, safe=self.limits, model=model,
+                           trim=trim, x0=x, wind=run.wind.shifted(run.delay), duration_s=40.0 + self.extra_time_s)
+        min_rotor = min(min_rotor, float(np.min(res.history.rotor_fraction)))
+        td = res.touchdown
+        if td is None and res.history.status.name == "NONFINITE":
+            cause = "nonfinite"
+        else:
+            cause = classify(self.limits, td, min_rotor)
+        return self._outcome(run, cause, td, min_rotor, res.history.status.value, t_start, run.delay,
+                             plan_time=res.policy_time_s / max(res.policy_calls, 1), replans=res.policy_calls)
 
     @staticmethod
     def _outcome(run: RunConfig, cause: str, td, min_rotor: float, message: str, t_start: float, t_offset: float,

@@ -665,7 +665,13 @@ class Tracker:
 
 @dataclass(frozen=True, kw_only=True)
 class SafeLandingLimits:
-    """Safe-landing criteria (paper eq 28; roll and the rotor-speed floor from spec B).
+    """Safe-landing criteria: paper eq 28 and |φ| ≤ 10° (spec B), and the rotor never below the planning box.
+
+    The rotor floor is the planning problem's state-box floor (60 % of Ω_0, :class:`~autorot.dp.Problem`; a test
+    keeps the two equal): spec B's safe landing is eq 28 with roll alone, and a plan is only valid while the
+    rotor stays inside the box the value function was computed on. Until session 9 the default was 70 %, the
+    paper's SQP path constraint, which issue 8 calls "a figure to report, not a demand"; the README reports the
+    closed-loop results at both floors (``SafeLandingLimits(rotor=0.70)``, ``--rotor-floor 70``).
 
     Parameters
     ----------
@@ -683,7 +689,7 @@ class SafeLandingLimits:
     vx: float = 3.0
     theta: float = math.radians(12.0)
     phi: float = math.radians(10.0)
-    rotor: float = 0.70
+    rotor: float = 0.60
 
     def __post_init__(self) -> None:
         for name in ("vz", "vx", "theta", "phi", "rotor"):
@@ -918,7 +924,7 @@ def track(
     extra_time_s : float
         Flight allowed after the trajectory's last time, s, in ``[0, 30]``.
     safe : SafeLandingLimits, optional
-        Touchdown criteria (default: paper eq 28 plus |φ| ≤ 10° and Ω ≥ 70 %).
+        Touchdown criteria (default: paper eq 28 plus |φ| ≤ 10° and Ω ≥ 60 %, the planning box floor).
     model : HelicopterModel, optional
         Built from ``vehicle`` when omitted.
     trim : TrimResult, optional

@@ -1,0 +1,130 @@
+"""The value function's greedy policy as feedback on the 6-DOF model (autorot.tracking.feedback).
+
+What is checked, independently of any tuning:
+
+* the claim the module rests on: each policy call gives exactly the first control of the greedy plan from the
+  mapped state (replanning every 0.05 s and flying each plan's first step *is* the feedback law);
+* the state mapping (the lowest wheel's height, clamping into the box, counted) and the trim offsets;
+* the verdict's rotor floor equals the planning box's floor;
+* bad input: one error line naming the value.
+
+And one pinned flight (the packaged value function, the packaged tracker gains): the paper's case 6a, whose plan
+the ADRC tracker flies into the ground at ~5.7 m/s (README), lands safely by eq 28 under the feedback law.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from autorot.dp import Problem
+from autorot.io import PACKAGED_VALUE, load_value
+from autorot.planning.cases import case_state
+from autorot.sim6dof import State, initial_state, lowest_wheel_height
+from autorot.tracking.feedback import FeedbackOptions, PolicyFeedback, fly_feedback, policy_state
+from autorot.tracking.replan import three_dof_state
+from autorot.tracking.tracker import SafeLandingLimits, TrackerError
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return Problem()
+
+
+@pytest.fixture(scope="module")
+def policy(problem):
+    return load_value(PACKAGED_VALUE, problem).policy(problem)
+
+
+def test_the_verdicts_rotor_floor_is_the_planning_box_floor(problem):
+    floor = problem.state_lower[5] / problem.model.vehicle.rotor_speed_nominal
+    assert SafeLandingLimits().rotor == pytest.approx(floor, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("policy_period", 0.0), ("policy_period", math.nan), ("reset_height", -1.0), ("landing_pitch_max", 2.0),
+     ("pitch_following", -0.5), ("height", "cg"), ("velocity", "wind")],
+)  # fmt: skip
+def test_bad_options_are_one_line_naming_the_field(field, value):
+    with pytest.raises(TrackerError, match=f"FeedbackOptions.{field}") as err:
+        FeedbackOptions(**{field: value})
+    assert "\n" not in str(err.value)
+
+
+def test_policy_state_uses_the_lowest_wheel(model, trim20):
+    x = initial_state(model, trim20, 30.0)
+    wheel = policy_state(x, model, "wheel")
+    track = policy_state(x, model, "track")
+    assert wheel[0] == pytest.approx(-lowest_wheel_height(x, model.gear), abs=1e-9)
+    assert wheel[0] == pytest.approx(-30.0, abs=1e-6)  # placed with the lowest wheel at 30 m
+    np.testing.assert_array_equal(track, three_dof_state(x, model))
+    np.testing.assert_array_equal(wheel[1:], track[1:])
+
+
+def test_each_policy_call_is_the_first_step_of_the_greedy_plan_from_there(policy, problem, model, trim20, vehicle):
+    """Receding horizon: the control applied is the greedy plan's first control from the state reached."""
+    r = fly_feedback(policy, vehicle, model=model, trim=trim20, x0=initial_state(model, trim20, 55.0),
+                     duration_s=1.0)  # fmt: skip
+    log = r.log
+    assert r.touchdown is None and log.t.size == pytest.approx(1.0 / r.policy_period, abs=1)
+    box = (problem.state_lower, problem.state_upper)
+    for x3, u3 in zip(log.x3, log.u3, strict=True):
+        first = policy.rollout(x3, dt=0.05, t_max=0.05, box=box).u[0]
+        np.testing.assert_array_equal(u3, first)
+    # the controls differ from call to call: the loop is closed on the 6-DOF state, not a replayed plan
+    assert np.ptp(log.u3[:, 1]) > 0.0
+
+
+def test_a_state_outside_the_box_is_clamped_and_counted(policy, model, trim20):
+    ctl = PolicyFeedback(policy, model, trim20, dt=0.0035)
+    x = initial_state(model, trim20, 30.0)
+    x_slow = x.copy()
+    x_slow[State.OMEGA] *= 0.5  # 50 % rotor speed: below the box floor (60 %)
+    ctl._ask_policy(0.0, x_slow)
+    ctl._ask_policy(0.1, x)
+    log = ctl.log()
+    assert log.clamped.tolist() == [True, False]
+    assert np.all(np.isfinite(log.u3))
+    assert log.x3[0, 5] < policy.problem.state_lower[5]  # the log keeps the state as measured
+
+
+def test_trim_offsets_put_the_policys_level_trim_on_the_6dof_trim(policy, model, trim20):
+    """At the 6-DOF trim the commanded collective and cyclic are the 3-DOF trim's, shifted to the 6-DOF's."""
+    from autorot.model.trim import trim_level
+
+    ctl = PolicyFeedback(policy, model, trim20, dt=0.0035)
+    t3 = trim_level(20.0, policy.problem.model)
+    assert ctl.offset[0] == pytest.approx(trim20.controls[0] - t3.collective, abs=1e-12)
+    assert ctl.offset[1] == pytest.approx(trim20.controls[2] - t3.cyclic, abs=1e-12)
+    assert abs(ctl.offset[0]) < math.radians(2.0)  # the two rotors' trims are ~0.7 deg apart (README)
+
+
+@pytest.mark.slow
+def test_case_6a_lands_safely_under_feedback(policy, problem, vehicle, model):
+    x0 = case_state("6a", vehicle)
+    r = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), model=model)
+    td = r.touchdown
+    print("\n6a under feedback:", {k: round(v, 2) for k, v in r.to_dict()["touchdown"].items()},
+          f"min rotor {r.min_rotor_pct:.1f} %")  # fmt: skip
+    lim = SafeLandingLimits()
+    assert td is not None
+    assert td.vz <= lim.vz and abs(td.vxb) <= lim.vx  # eq 28
+    assert abs(td.theta) <= lim.theta and abs(td.phi) <= lim.phi
+    assert r.min_rotor_pct >= 100.0 * lim.rotor
+    assert r.landed_safely
+    assert r.reset_time is not None and r.reset_time < td.t  # the slow-landing reset happened (spec A)
+    assert r.clamped_calls == 0
+
+
+def test_fly_feedback_input_errors(policy, vehicle, model, trim20):
+    with pytest.raises(TrackerError, match="speed = 80"):
+        fly_feedback(policy, vehicle, speed=80.0, height=50.0, model=model)
+    with pytest.raises(TrackerError, match="needs trim"):
+        fly_feedback(policy, vehicle, x0=np.zeros(model.layout.size), model=model)
+    with pytest.raises(TrackerError, match="duration_s"):
+        fly_feedback(policy, vehicle, speed=20.0, height=50.0, model=model, trim=trim20, duration_s=0.0)
+    with pytest.raises(TrackerError, match="ValuePolicy"):
+        PolicyFeedback(object(), model, trim20, dt=0.0035)  # type: ignore[arg-type]
+    assert dataclasses.is_dataclass(FeedbackOptions())
