@@ -572,8 +572,9 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> None:
             raise UserError(f"autorot track: --feedback flies the value function itself; {flag} does not apply")
     gains = _gains_for(args.gains)  # before any slow work
     policy = _value_for(problem, args.value)
-    result = fly_feedback(policy, problem.model.vehicle, speed=float(x0[1]), height=-float(x0[0]), gains=gains,
-                          safe=limits)  # fmt: skip
+    vehicle = problem.model.vehicle
+    result = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), gains=gains, safe=limits,
+                          rotor_fraction=float(x0[5]) / vehicle.rotor_speed_nominal)  # fmt: skip
     if args.plot:
         from .plotting import plot_feedback
 

@@ -8,8 +8,10 @@ What is checked, independently of any tuning:
 * the verdict's rotor floor equals the planning box's floor;
 * bad input: one error line naming the value.
 
-And one pinned flight (the packaged value function, the packaged tracker gains): the paper's case 6a, whose plan
-the ADRC tracker flies into the ground at ~5.7 m/s (README), lands safely by eq 28 under the feedback law.
+And the pinned flights (the packaged value function, the packaged tracker gains): every paper start lands safely
+by eq 28 under the feedback law (README, session 9), where the ADRC tracker flying their plans lands 6dof and 1
+(case 6a, e.g., it flies into the ground at 5.7 m/s). Case 1 is not flown apart: the 6-DOF starts from its own
+trim, so cases 1 and 6dof are the same flight.
 """
 
 import dataclasses
@@ -102,11 +104,13 @@ def test_trim_offsets_put_the_policys_level_trim_on_the_6dof_trim(policy, model,
 
 
 @pytest.mark.slow
-def test_case_6a_lands_safely_under_feedback(policy, problem, vehicle, model):
-    x0 = case_state("6a", vehicle)
-    r = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), model=model)
+@pytest.mark.parametrize("case", ["6dof", "2", "3", "4", "6a", "6b", "6c"])
+def test_paper_starts_land_safely_under_feedback(policy, vehicle, model, case):
+    x0 = case_state(case, vehicle)
+    r = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), model=model,
+                     rotor_fraction=float(x0[5]) / vehicle.rotor_speed_nominal)  # fmt: skip
     td = r.touchdown
-    print("\n6a under feedback:", {k: round(v, 2) for k, v in r.to_dict()["touchdown"].items()},
+    print(f"\n{case} under feedback:", {k: round(v, 2) for k, v in r.to_dict()["touchdown"].items()},
           f"min rotor {r.min_rotor_pct:.1f} %")  # fmt: skip
     lim = SafeLandingLimits()
     assert td is not None
@@ -115,7 +119,8 @@ def test_case_6a_lands_safely_under_feedback(policy, problem, vehicle, model):
     assert r.min_rotor_pct >= 100.0 * lim.rotor
     assert r.landed_safely
     assert r.reset_time is not None and r.reset_time < td.t  # the slow-landing reset happened (spec A)
-    assert r.clamped_calls == 0
+    assert r.clamped_calls == 0  # never outside the value function's box
+    assert r.history.rotor_fraction[0] == pytest.approx(x0[5] / vehicle.rotor_speed_nominal, rel=1e-12)
 
 
 def test_fly_feedback_input_errors(policy, vehicle, model, trim20):

@@ -442,3 +442,14 @@ def test_track_rejects_bad_trajectories(vehicle):
     ]:
         with pytest.raises(TrackerError, match=message.replace("[", r"\[").replace("]", r"\]")):
             track(bad, vehicle)
+
+
+def test_track_starts_the_6dof_rotor_at_the_trajectorys_entry_speed(vehicle, model, trim20):
+    """The paper's 95 / 90 % entries (cases 6b, 6c): the 6-DOF rotor starts at the plan's rotor speed, not at the
+    power-on trim's nominal one."""
+    from autorot.tracking.tracker import scheduled_autorotation
+
+    x0 = np.array([-55.0, 20.0, 0.0, math.radians(-0.7), 0.0, 0.9 * vehicle.rotor_speed_nominal])
+    traj = scheduled_autorotation(x0)
+    res = track(traj, vehicle, model=model, trim=trim20, extra_time_s=0.0)
+    assert res.history.rotor_fraction[0] == pytest.approx(0.9, rel=1e-12)

@@ -23,8 +23,10 @@ What is flown (one :class:`PolicyFeedback` step at the inner loop's rate ``gains
 * **lateral cyclic and pedal**: the tracker's roll and heading stabilisers (PI with rate damping) holding wings
   level and the entry heading (the 3-DOF problem is longitudinal);
 * **slow-landing reset** (spec A, paper sec. 5.2): with the lowest wheel at or below ``options.reset_height``
-  (1 m) the pitch attitude is held where it was at the reset, capped at ``options.landing_pitch_max``, by the
-  tracker's pitch PI; collective stays with the policy (the cushion is the value function's).
+  (2 m) the pitch attitude is held where it was at the reset, capped at ``options.landing_pitch_max``, by the
+  tracker's pitch PI about the trim cyclic (as the tracker's inner loop; about the policy's last cyclic instead,
+  which the step-to-step search leaves anywhere in its range, 43 of the 200 sweep runs of seed 0 touched
+  down pitched beyond 12°, up to 15°); collective stays with the policy (the cushion is the value function's).
 
 The 3-DOF state given to the policy (:func:`policy_state`) is :func:`~autorot.tracking.replan.three_dof_state`
 with one change: its height is that of the **lowest wheel** (``options.height = "wheel"``), because the 3-DOF
@@ -55,6 +57,7 @@ from ..sim6dof import (
     Mode,
     SimConfig,
     Simulator,
+    State,
     TimeHistory,
     TouchdownState,
     TrimResult,
@@ -86,9 +89,16 @@ class FeedbackOptions:
         Time between policy calls, s (rounded to a whole number of inner-loop steps). 0.05 s is the planner's
         step (planner.md sec. 5): the control the value function was computed for is held this long.
     reset_height : float
-        Lowest-wheel height of the slow-landing reset, m (spec A: 1 m).
+        Lowest-wheel height of the slow-landing reset, m: 2 m. Spec A's 1 m is the ADRC tracker's reset (kept
+        there); for this law it was measured (session 9, README) on sweep draws 0-79 of seed 1 (the reported
+        sweep is seed 0): 0.5 / 1 / 1.5 / 2 / 3 m landed 7 / 22 / 28 / 30 / 22, and of the 8 paper starts
+        1 m landed 3, 1.5 m and 2 m all 8, 2 m with the wider margins (rotor >= 60.9 % against 60.0 %).
     landing_pitch_max : float
-        Cap on the pitch attitude held after the reset, rad (the touchdown limit of eq 28 is 12°).
+        Cap on the pitch attitude held after the reset, rad: eq 28's 12°, where the value function's plans touch
+        down. Lower caps trade pitch failures for rotor-floor ones (a flatter cushion needs more collective):
+        on sweep draws 0-79 of seed 1 (session 9, README; the reported sweep is seed 0) 12° landed 6 (21 failed
+        on pitch), 10° (the problem's landing aim) 9 and 9° 4; but 10° landed 2 of the 8 paper starts against
+        12°'s 5, so 12° stays.
     pitch_following : float
         Scale on the tracker's pitch K and damping in the model-following correction (0: the policy's cyclic
         alone). Larger values were measured worse (2 and 4: the correction fights the policy's step-to-step
@@ -103,7 +113,7 @@ class FeedbackOptions:
     """
 
     policy_period: float = 0.05
-    reset_height: float = 1.0
+    reset_height: float = 2.0
     landing_pitch_max: float = math.radians(12.0)
     pitch_following: float = 1.0
     height: str = "wheel"
@@ -175,7 +185,7 @@ class PolicyFeedback:
         self.u3 = np.zeros(2)
         self.predicted = np.zeros(6)
         self.reset_at: float | None = None
-        self.hold: tuple[float, float] = (0.0, 0.0)  # (pitch held, cyclic at the reset)
+        self.hold = 0.0  # pitch attitude held after the reset, rad
         self.policy_seconds = 0.0
         self.rows: list[tuple] = []
 
@@ -205,13 +215,13 @@ class PolicyFeedback:
         m = measure(x, self.model.gear, self.model.vehicle.rotor_speed_nominal)
         if self.reset_at is None and m.height <= opt.reset_height:
             self.reset_at = t
-            self.hold = (min(float(m.euler[1]), opt.landing_pitch_max), float(self.u[Control.LONGITUDINAL_CYCLIC]))
+            self.hold = min(float(m.euler[1]), opt.landing_pitch_max)
             self.integral[1] = 0.0
         if k % self.policy_every == 0:
             self._ask_policy(t, x)
         phi, theta, psi = (float(a) for a in m.euler)
         dpsi = math.remainder(psi, 2.0 * math.pi)  # entry heading 0 (the 6-DOF trims heading north)
-        pitch_target = self.hold[0] if self.reset_at is not None else float(self.predicted[3])
+        pitch_target = self.hold if self.reset_at is not None else float(self.predicted[3])
         err = np.array([-phi, pitch_target - theta, -dpsi])
         rate_err = np.array([0.0, 0.0 if self.reset_at is not None else float(self.predicted[4]), 0.0]) - m.rates
         self.integral += h * err
@@ -220,9 +230,9 @@ class PolicyFeedback:
                                                                   + g.roll.damping * rate_err[0])  # fmt: skip
         ped = self.u_trim[Control.PEDAL] + _SIGN_YAW * (g.yaw.k * err[2] + g.yaw.i * self.integral[2]
                                                         + g.yaw.damping * rate_err[2])  # fmt: skip
-        if self.reset_at is not None:  # the tracker's pitch PI holds the reset attitude
-            lon = self.hold[1] + _SIGN_PITCH * (g.pitch.k * err[1] + g.pitch.i * self.integral[1]
-                                                + g.pitch.damping * rate_err[1])  # fmt: skip
+        if self.reset_at is not None:  # the tracker's pitch PI about the trim holds the reset attitude
+            lon = self.u_trim[Control.LONGITUDINAL_CYCLIC] + _SIGN_PITCH * (
+                g.pitch.k * err[1] + g.pitch.i * self.integral[1] + g.pitch.damping * rate_err[1])  # fmt: skip
         else:
             follow = opt.pitch_following * (g.pitch.k * err[1] + g.pitch.damping * rate_err[1])
             lon = self.u3[1] + self.offset[1] + _SIGN_PITCH * follow
@@ -292,7 +302,8 @@ class FeedbackResult:
         return int(np.count_nonzero(self.log.clamped))
 
     def to_dict(self) -> dict:
-        """The ``autorot track --feedback --json`` object (the keys of ``autorot track``, and the policy's)."""
+        """The ``autorot track --feedback --json`` object: the keys of ``autorot track`` but the tracking error
+        (no reference is tracked), and the policy's under ``"feedback"``."""
         td = self.touchdown
         touchdown = None
         if td is not None:
@@ -321,6 +332,7 @@ def fly_feedback(
     *,
     speed: float | None = None,
     height: float | None = None,
+    rotor_fraction: float = 1.0,
     gains: TrackerGains | None = None,
     options: FeedbackOptions | None = None,
     safe: SafeLandingLimits | None = None,
@@ -333,7 +345,8 @@ def fly_feedback(
 ) -> FeedbackResult:
     """Fly ``policy`` as feedback (module docstring) on the 6-DOF model after an engine failure at t = 0.
 
-    Either ``speed`` and ``height`` (m/s, m of the lowest wheel: a power-on level trim there, the paper's start)
+    Either ``speed`` and ``height`` (m/s, m of the lowest wheel: a power-on level trim there, the paper's start;
+    the rotor at ``rotor_fraction`` of its nominal speed at the failure, the paper's 95 / 90 % entries 6b, 6c)
     or ``x0`` with the ``trim`` the flight left (e.g. the state after an entry delay). ``duration_s`` bounds the
     flight (a run that has not touched down by then ends in the air: ``touchdown`` None, not safe).
 
@@ -356,10 +369,13 @@ def fly_feedback(
             raise TrackerError(f"speed = {speed!r} m/s is outside the trim range [{lo:g}, {hi:g}] m/s")
         if not (math.isfinite(height) and height > 0.0):
             raise TrackerError(f"height = {height!r} m must be a positive number")
+        if not (math.isfinite(rotor_fraction) and 0.5 <= rotor_fraction <= 1.2):
+            raise TrackerError(f"rotor_fraction = {rotor_fraction!r} is outside the allowed range [0.5, 1.2]")
         trim = trim_level_flight(model, float(speed)) if trim is None else trim
         if not trim.converged:
             raise TrackerError(f"6-DOF trim at {speed:g} m/s did not converge ({trim.status.value})")
         x0 = initial_6dof_state(model, trim, float(height))
+        x0[State.OMEGA] *= float(rotor_fraction)
     else:
         if trim is None:
             raise TrackerError("fly_feedback(x0=...) needs trim=..., the power-on trim the flight started from")

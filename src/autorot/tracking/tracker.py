@@ -908,9 +908,10 @@ def track(
     """Fly ``trajectory`` with the ADRC tracker on the 6-DOF simulator (``autorot track``).
 
     The 6-DOF model is trimmed in power-on level flight at the trajectory's initial forward speed (its
-    attitude is the 6-DOF trim's), placed with its lowest wheel at the trajectory's initial height, and the
-    engine fails at t = 0. The tracker runs at ``gains.period`` (rounded to a whole number of simulator
-    steps) until touchdown or ``extra_time_s`` past the trajectory's end.
+    attitude is the 6-DOF trim's), placed with its lowest wheel at the trajectory's initial height, its rotor
+    speed set to the trajectory's initial one (the trim's is nominal), and the engine fails at t = 0. The
+    tracker runs at ``gains.period`` (rounded to a whole number of simulator steps) until touchdown or
+    ``extra_time_s`` past the trajectory's end.
 
     Parameters
     ----------
@@ -990,6 +991,8 @@ def track(
     tracker = Tracker(gains=gains, u_trim=trim.controls, psi0=0.0, h=every * sim.dt, gear=model.gear)
     if x0 is None:
         x0 = initial_state(model, trim, height0)
+        # the entry's rotor speed (the paper's 95 / 90 % cases 6b, 6c): the power-on trim's rotor, slowed at the failure
+        x0[State.OMEGA] *= float(x0_3[State3.OMEGA]) / model.vehicle.rotor_speed_nominal
     else:
         x0 = np.array(x0, dtype=float)
         if x0.shape != (model.layout.size,) or not np.all(np.isfinite(x0)):
