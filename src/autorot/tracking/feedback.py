@@ -32,8 +32,8 @@ The 3-DOF state given to the policy (:func:`policy_state`) is :func:`~autorot.tr
 with one change: its height is that of the **lowest wheel** (``options.height = "wheel"``), because the 3-DOF
 model lands at z = 0 and the 6-DOF lands when its lowest gear point does. In the flare (θ ≈ 12°) the tail wheel,
 9 m aft of the CG, hangs ~1.5 m below the level-attitude reference point: with the reference point's height
-(``"track"``) the 6dof start touched down tail first at v_xb 6.6 m/s, with the wheel's at 2.3 m/s (session-9
-study, README). A state outside the value function's box is clamped into it before the call, and counted
+(``"track"``) 2 of seed-1 sweep draws 0-79 landed, with the wheel's 30 (session-9 study, README). A state
+outside the value function's box is clamped into it before the call, and counted
 (:attr:`FeedbackResult.clamped_calls`), so that the policy never extrapolates; the rotor speed below the box
 floor is the usual reason, and it fails the verdict anyway.
 """
@@ -101,15 +101,16 @@ class FeedbackOptions:
         12°'s 5, so 12° stays.
     pitch_following : float
         Scale on the tracker's pitch K and damping in the model-following correction (0: the policy's cyclic
-        alone). Larger values were measured worse (2 and 4: the correction fights the policy's step-to-step
-        cyclic changes; README).
+        alone). On seed-1 sweep draws 0-79, 1 landed 30 and 0 landed 28; in the first version (1 m reset, hold
+        about the last cyclic) 5 against 2 of seed-0 draws 0-19, and 2 and 4 broke the 6dof start (the
+        correction fights the policy's step-to-step cyclic changes; README).
     height : {"wheel", "track"}
         Height given to the policy: the lowest wheel's, or the 3-DOF reference point's (level-attitude gear).
     velocity : {"ground", "air"}
         Velocity given to the policy: the earth (ground) velocity, or the velocity relative to the air (needs the
         wind, :func:`fly_feedback`'s ``wind``: an ideal wind estimate). The 3-DOF problem has no wind; its
-        touchdown limits are ground-relative and its aerodynamics air-relative, so neither is exact. On sweep
-        draws 0-19 (seed 0) "ground" landed 5 and "air" 3 (session 9, README), hence the default.
+        touchdown limits are ground-relative and its aerodynamics air-relative, so neither is exact. On seed-1
+        sweep draws 0-79 "ground" landed 30 and "air" 18 (session 9, README), hence the default.
     """
 
     policy_period: float = 0.05
