@@ -334,7 +334,8 @@ def test_safe_landing_check():
     td = TouchdownState(t=7.0, vxb=-0.14, vyb=0.42, vz=1.15, phi=math.radians(3.21), theta=math.radians(-2.33),
                         rotor_fraction=0.8)  # the paper's touchdown  # fmt: skip
     assert lim.check(td, 0.75)
-    assert not lim.check(td, 0.69)  # the rotor fell below 70 % on the way
+    assert lim.check(td, 0.61) and not lim.check(td, 0.59)  # the rotor fell below the 60 % floor on the way
+    assert not SafeLandingLimits(rotor=0.70).check(td, 0.69)  # the paper's SQP floor, as an option
     assert not lim.check(dataclasses.replace(td, vz=2.1), 0.75)
     assert not lim.check(dataclasses.replace(td, vxb=-3.1), 0.75)
     assert not lim.check(dataclasses.replace(td, phi=math.radians(10.5)), 0.75)

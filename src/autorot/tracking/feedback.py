@@ -67,7 +67,16 @@ from ..sim6dof import initial_state as initial_6dof_state
 from ..vehicle import Vehicle
 from ._gains import TrackerGains, load_gains
 from .replan import three_dof_state
-from .tracker import _SIGN_PITCH, _SIGN_ROLL, _SIGN_YAW, SPEED_RANGE_MPS, SafeLandingLimits, TrackerError, measure
+from .tracker import (
+    _SIGN_PITCH,
+    _SIGN_ROLL,
+    _SIGN_YAW,
+    SPEED_RANGE_MPS,
+    SafeLandingLimits,
+    TrackerError,
+    measure,
+    touchdown_dict,
+)
 
 __all__ = ["FeedbackOptions", "FeedbackResult", "PolicyFeedback", "fly_feedback", "policy_state"]
 
@@ -305,14 +314,9 @@ class FeedbackResult:
     def to_dict(self) -> dict:
         """The ``autorot track --feedback --json`` object: the keys of ``autorot track`` but the tracking error
         (no reference is tracked), and the policy's under ``"feedback"``."""
-        td = self.touchdown
-        touchdown = None
-        if td is not None:
-            touchdown = {"vxb_mps": td.vxb, "vyb_mps": td.vyb, "vz_mps": td.vz, "phi_deg": math.degrees(td.phi),
-                         "theta_deg": math.degrees(td.theta), "rotor_pct": 100.0 * td.rotor_fraction}  # fmt: skip
         calls = self.policy_calls
         return {
-            "touchdown": touchdown,
+            "touchdown": touchdown_dict(self.touchdown),
             "landed_safely": bool(self.landed_safely),
             "min_rotor_pct": float(self.min_rotor_pct),
             "sim_time_s": float(self.sim_time_s),

@@ -852,19 +852,8 @@ class TrackResult:
 
     def to_dict(self) -> dict:
         """The ``autorot track --json`` object (design.md contract)."""
-        td = self.touchdown
-        touchdown = None
-        if td is not None:
-            touchdown = {
-                "vxb_mps": td.vxb,
-                "vyb_mps": td.vyb,
-                "vz_mps": td.vz,
-                "phi_deg": math.degrees(td.phi),
-                "theta_deg": math.degrees(td.theta),
-                "rotor_pct": 100.0 * td.rotor_fraction,
-            }
         out = {
-            "touchdown": touchdown,
+            "touchdown": touchdown_dict(self.touchdown),
             "landed_safely": bool(self.landed_safely),
             "min_rotor_pct": float(self.min_rotor_pct),
             "rms_tracking_error": {k: float(v) for k, v in self.rms_tracking_error.items()},
@@ -874,6 +863,14 @@ class TrackResult:
         if self.replan is not None:  # design.md's keys, plus this one with replanning
             out["replan"] = self.replan.to_dict()
         return out
+
+
+def touchdown_dict(td: TouchdownState | None) -> dict[str, float] | None:
+    """The design.md ``"touchdown"`` object of a touchdown (edge units), None without one."""
+    if td is None:
+        return None
+    return {"vxb_mps": td.vxb, "vyb_mps": td.vyb, "vz_mps": td.vz, "phi_deg": math.degrees(td.phi),
+            "theta_deg": math.degrees(td.theta), "rotor_pct": 100.0 * td.rotor_fraction}  # fmt: skip
 
 
 def _check_trajectory(trajectory: object) -> Trajectory:
