@@ -1,4 +1,4 @@
-"""The value function's greedy policy flown as a feedback law on the 6-DOF model (closed-loop replanning at 20 Hz).
+"""The value function's greedy policy flown as a feedback law on the 6-DOF model (closed-loop replanning at ~19 Hz).
 
 A plan of :func:`autorot.planning.planner.plan` is the greedy rollout of the value function's policy on the 3-DOF
 model: at every 0.05 s step the control that minimises the Bellman objective at the state reached, held for the
@@ -8,7 +8,11 @@ asked for its greedy control there (the first control of the plan from that stat
 and the control is held until the next call. No trajectory is tracked, so there is nothing for a tracking error to
 accumulate in: what the 6-DOF does differently from the 3-DOF model (blade stall, no ground effect, lag of the
 flapping and inflow, a mass or wind the planner does not know) is answered by the next call from the state it led
-to. Each call costs one greedy step (~0.2 ms, README planner speed), not a whole plan.
+to. Each call costs one greedy step (0.33 ms median in the seed-0 sweep, README), not a whole plan (46 ms).
+
+The roll, heading and pitch-hold integrators have no anti-windup (the tracker's inner loop has): the cyclic and
+pedal limits are not reached in the paper-start flights (at most 80 % of the cyclic limit), but a flight that
+reaches them would wind up.
 
 What is flown (one :class:`PolicyFeedback` step at the inner loop's rate ``gains.period``; the tracker's gains of
 :mod:`autorot.tracking.tracker` for the inner loops):
