@@ -224,6 +224,25 @@ def test_sweep_json_keys_file_and_plot(capsys, tmp_path):
     assert "sweep" in err  # the progress bar is on stderr
 
 
+def test_sweep_feedback_writes_the_feedback_flight(capsys, tmp_path):
+    """``autorot sweep --feedback``: one run under the value function's feedback; its kind and options are recorded."""
+    nc = tmp_path / "f.nc"
+    code, out, err = run(capsys, "sweep", "--runs", "1", "--workers", "0", "--feedback", "--rotor-floor", "65",
+                         "--out", str(nc), "--seed", "3", "--no-progress", "--json")  # fmt: skip
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["runs"] == 1 and r["path"] == str(nc)
+    from autorot.analysis.montecarlo import load_sweep
+
+    ds = load_sweep(nc)
+    flight = json.loads(ds.attrs["flight"])
+    assert flight["flight"] == "closed_loop_6dof_policy_feedback" and flight["feedback_reset_height"] == 2.0
+    assert int(ds["replans"].values[0]) > 50  # policy calls
+    # the verdict used the floor given on the command line (the rotor is the first criterion checked)
+    below = float(ds["min_rotor_pct"].values[0]) < 65.0
+    assert (str(ds["cause"].values[0]) == "rotor") == below
+
+
 # ------------------------------------------------------------------------------------------------ track
 def test_track_help_names_the_reference_sources():
     r = subprocess.run([sys.executable, "-m", "autorot.cli", "track", "--help"], capture_output=True, text=True)
