@@ -532,12 +532,7 @@ def _cmd_track(args: argparse.Namespace) -> None:
         ref = "safe" if r["reference_landed_safely"] else "NOT safe"
         lines = [f"{head} on the 6-DOF model ({r['reference']} reference, {ref} on the 3-DOF model; "
                  f"{r['sim_time_s']:.2f} s flown in {r['wall_time_s']:.1f} s)"]  # fmt: skip
-        if td is None:
-            lines.append("  no touchdown within the run")
-        else:
-            lines.append(f"  touchdown v_xb {td['vxb_mps']:.2f} m/s, v_yb {td['vyb_mps']:.2f} m/s, "
-                         f"v_z {td['vz_mps']:.2f} m/s, phi {td['phi_deg']:.2f} deg, theta {td['theta_deg']:.2f} deg, "
-                         f"rotor {td['rotor_pct']:.1f} %")  # fmt: skip
+        lines.append(_touchdown_line(td))
         e = r["rms_tracking_error"]
         lines.append(f"  minimum rotor speed {r['min_rotor_pct']:.1f} %; RMS tracking error: height "
                      f"{e['height_m']:.2f} m, v_x {e['vx_mps']:.2f}, v_y {e['vy_mps']:.2f}, v_z {e['vz_mps']:.2f} "
@@ -550,6 +545,14 @@ def _cmd_track(args: argparse.Namespace) -> None:
         return "\n".join(lines)
 
     _emit(r, args.json, human)
+
+
+def _touchdown_line(td: dict | None) -> str:
+    """The human line of a 6-DOF touchdown object (``autorot track``, with or without ``--feedback``)."""
+    if td is None:
+        return "  no touchdown within the run"
+    return (f"  touchdown v_xb {td['vxb_mps']:.2f} m/s, v_yb {td['vyb_mps']:.2f} m/s, v_z {td['vz_mps']:.2f} m/s, "
+            f"phi {td['phi_deg']:.2f} deg, theta {td['theta_deg']:.2f} deg, rotor {td['rotor_pct']:.1f} %")
 
 
 def _limits_for(rotor_floor_pct: float):
@@ -589,12 +592,7 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> None:
         head = "SAFE landing" if r["landed_safely"] else "NOT a safe landing"
         lines = [f"{head} on the 6-DOF model (value-function feedback every {1e3 * fb['policy_period_s']:.0f} ms; "
                  f"{r['sim_time_s']:.2f} s flown in {r['wall_time_s']:.1f} s)"]  # fmt: skip
-        if td is None:
-            lines.append("  no touchdown within the run")
-        else:
-            lines.append(f"  touchdown v_xb {td['vxb_mps']:.2f} m/s, v_yb {td['vyb_mps']:.2f} m/s, "
-                         f"v_z {td['vz_mps']:.2f} m/s, phi {td['phi_deg']:.2f} deg, theta {td['theta_deg']:.2f} deg, "
-                         f"rotor {td['rotor_pct']:.1f} %")  # fmt: skip
+        lines.append(_touchdown_line(td))
         ms = fb["policy_ms_mean"]
         lines.append(f"  minimum rotor speed {r['min_rotor_pct']:.1f} % (floor {args.rotor_floor:g} %); "
                      f"{fb['policy_calls']} policy calls" + ("" if ms is None else f", {ms:.2f} ms each")

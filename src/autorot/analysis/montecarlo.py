@@ -460,12 +460,11 @@ class ClosedLoopFlight:
         if not trim.converged:
             return RunOutcome(index=run.index, landed_safely=False, cause="trim", message=trim.status.value,
                               wall_time=time.perf_counter() - t_start)  # fmt: skip
-        x = initial_state(model, trim, run.height)
+        x = initial_state(model, trim, run.height, run.rotor_fraction)
         c_eb = quat_to_dcm(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
         # trimmed relative to the air: the inertial velocity is the air-relative one plus the wind at t = 0
         x[State.U : State.W + 1] += c_eb.T @ (run.wind(0.0) + np.array([0.0, 0.0, run.vz]))
         x[State.Q] += run.q
-        x[State.OMEGA] *= run.rotor_fraction
         min_rotor = math.inf
         if run.delay > 0.0:
             sim = Simulator(model)
@@ -499,13 +498,8 @@ class ClosedLoopFlight:
             return RunOutcome(index=run.index, landed_safely=False, cause="track_error", message=str(exc),
                               min_rotor_fraction=min_rotor, plan_termination=trajectory.termination.value,
                               plan_time=plan_time, wall_time=time.perf_counter() - t_start)  # fmt: skip
-        min_rotor = min(min_rotor, float(np.min(res.history.rotor_fraction)))
-        td = res.touchdown
-        if td is None and res.history.status.name == "NONFINITE":
-            cause = "nonfinite"
-        else:
-            cause = classify(self.limits, td, min_rotor)
-        return self._outcome(run, cause, td, min_rotor, res.history.status.value, t_start, run.delay,
+        min_rotor, cause = self._verdict(res.history, min_rotor)
+        return self._outcome(run, cause, res.touchdown, min_rotor, res.history.status.value, t_start, run.delay,
                              plan_termination=trajectory.termination.value, plan_time=plan_time,
                              rms_height_error=res.rms_tracking_error["height_m"],
                              replans=0 if res.replan is None else len(res.replan.adopted_t))  # fmt: skip
@@ -522,14 +516,16 @@ class ClosedLoopFlight:
         # as long as the plan-then-track flight may fly: the planner's 40 s limit and the extra time
         res = fly_feedback(policy, vehicle, gains=self.gains, options=self.feedback, safe=self.limits, model=model,
                            trim=trim, x0=x, wind=run.wind.shifted(run.delay), duration_s=40.0 + self.extra_time_s)
-        min_rotor = min(min_rotor, float(np.min(res.history.rotor_fraction)))
-        td = res.touchdown
-        if td is None and res.history.status.name == "NONFINITE":
-            cause = "nonfinite"
-        else:
-            cause = classify(self.limits, td, min_rotor)
-        return self._outcome(run, cause, td, min_rotor, res.history.status.value, t_start, run.delay,
+        min_rotor, cause = self._verdict(res.history, min_rotor)
+        return self._outcome(run, cause, res.touchdown, min_rotor, res.history.status.value, t_start, run.delay,
                              plan_time=res.policy_time_s / max(res.policy_calls, 1), replans=res.policy_calls)
+
+    def _verdict(self, history, min_rotor: float) -> tuple[float, str]:
+        """The flight's lowest rotor speed (with the entry delay's ``min_rotor``) and its cause (:func:`classify`)."""
+        min_rotor = min(min_rotor, float(np.min(history.rotor_fraction)))
+        if history.touchdown is None and history.status.name == "NONFINITE":
+            return min_rotor, "nonfinite"
+        return min_rotor, classify(self.limits, history.touchdown, min_rotor)
 
     @staticmethod
     def _outcome(run: RunConfig, cause: str, td, min_rotor: float, message: str, t_start: float, t_offset: float,

@@ -101,9 +101,12 @@ class SimResult:
         return self.history.to_csv(path)
 
 
-def initial_state(model: HelicopterModel, trim: TrimResult, height_m: float) -> np.ndarray:
-    """The trimmed state placed with its lowest wheel ``height_m`` above the ground at the origin."""
+def initial_state(model: HelicopterModel, trim: TrimResult, height_m: float, rotor_fraction: float = 1.0) -> np.ndarray:
+    """The trimmed state placed with its lowest wheel ``height_m`` above the ground at the origin, its rotor at
+    ``rotor_fraction`` of the trim's speed (an entry at reduced rotor speed: the power-on trim, slowed at the
+    engine failure; the paper's 95 / 90 % cases 6b, 6c)."""
     x = trim.state.copy()
+    x[State.OMEGA] *= rotor_fraction
     x[State.X] = 0.0
     x[State.Y] = 0.0
     x[State.Z] = 0.0

@@ -61,7 +61,6 @@ from ..sim6dof import (
     Mode,
     SimConfig,
     Simulator,
-    State,
     TimeHistory,
     TouchdownState,
     TrimResult,
@@ -78,6 +77,7 @@ from .tracker import (
     SPEED_RANGE_MPS,
     SafeLandingLimits,
     TrackerError,
+    check_start_state,
     measure,
     touchdown_dict,
 )
@@ -158,13 +158,12 @@ def policy_state(x: FloatArray, model: HelicopterModel, height: str = "wheel") -
 @dataclass(frozen=True, kw_only=True)
 class FeedbackLog:
     """One row per policy call: time (s), the mapped 3-DOF state (SI, before clamping), the policy's controls
-    (θ0, θ1s, rad), whether the state was clamped into the box, and whether the slow-landing reset had happened."""
+    (θ0, θ1s, rad) and whether the state was clamped into the box (the reset's time is the result's)."""
 
     t: FloatArray
     x3: FloatArray
     u3: FloatArray
     clamped: NDArray[np.bool_]
-    reset: NDArray[np.bool_]
 
 
 class PolicyFeedback:
@@ -174,16 +173,16 @@ class PolicyFeedback:
     def __init__(self, policy: ValuePolicy, model: HelicopterModel, trim6: TrimResult, *, dt: float,
                  gains: TrackerGains | None = None, options: FeedbackOptions | None = None,
                  wind: Callable[[float], FloatArray] | None = None) -> None:  # fmt: skip
-        self.wind = wind
-        if options is not None and options.velocity == "air" and wind is None:
-            raise TrackerError("FeedbackOptions.velocity = 'air' needs the wind (wind=...), none was given")
         if not isinstance(policy, ValuePolicy):
             raise TrackerError(f"policy must be an autorot.planning.policy.ValuePolicy, got {type(policy).__name__}")
+        self.options = FeedbackOptions() if options is None else options
+        if self.options.velocity == "air" and wind is None:
+            raise TrackerError("FeedbackOptions.velocity = 'air' needs the wind (wind=...), none was given")
+        self.wind = wind
         self.policy = policy
         self.problem = policy.problem
         self.model = model
         self.gains = load_gains() if gains is None else gains
-        self.options = FeedbackOptions() if options is None else options
         self.every = max(1, round(self.gains.period / dt))
         self.h = self.every * dt
         self.policy_every = max(1, round(self.options.policy_period / self.h))
@@ -216,7 +215,7 @@ class PolicyFeedback:
         self.u3 = self.policy(xc)
         self.policy_seconds += time.perf_counter() - t0
         self.predicted = rk4(xc, self.u3, self.policy_every * self.h, self.problem.model)
-        self.rows.append((t, x3, self.u3.copy(), clamped, self.reset_at is not None))
+        self.rows.append((t, x3, self.u3.copy(), clamped))
 
     def __call__(self, t: float, x: FloatArray, u_prev: FloatArray) -> FloatArray:
         if self.calls % self.every == 0:
@@ -259,12 +258,9 @@ class PolicyFeedback:
 
     def log(self) -> FeedbackLog:
         if not self.rows:
-            empty = np.zeros(0)
-            return FeedbackLog(t=empty, x3=np.zeros((0, 6)), u3=np.zeros((0, 2)), clamped=empty.astype(bool),
-                               reset=empty.astype(bool))  # fmt: skip
-        t, x3, u3, clamped, reset = zip(*self.rows, strict=True)
-        return FeedbackLog(t=np.array(t), x3=np.array(x3), u3=np.array(u3), clamped=np.array(clamped, dtype=bool),
-                           reset=np.array(reset, dtype=bool))  # fmt: skip
+            return FeedbackLog(t=np.zeros(0), x3=np.zeros((0, 6)), u3=np.zeros((0, 2)), clamped=np.zeros(0, bool))
+        t, x3, u3, clamped = zip(*self.rows, strict=True)
+        return FeedbackLog(t=np.array(t), x3=np.array(x3), u3=np.array(u3), clamped=np.array(clamped, dtype=bool))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -383,14 +379,11 @@ def fly_feedback(
         trim = trim_level_flight(model, float(speed)) if trim is None else trim
         if not trim.converged:
             raise TrackerError(f"6-DOF trim at {speed:g} m/s did not converge ({trim.status.value})")
-        x0 = initial_6dof_state(model, trim, float(height))
-        x0[State.OMEGA] *= float(rotor_fraction)
+        x0 = initial_6dof_state(model, trim, float(height), float(rotor_fraction))
     else:
         if trim is None:
             raise TrackerError("fly_feedback(x0=...) needs trim=..., the power-on trim the flight started from")
-        x0 = np.array(x0, dtype=float)
-        if x0.shape != (model.layout.size,) or not np.all(np.isfinite(x0)):
-            raise TrackerError(f"x0 has shape {x0.shape}: need {model.layout.size} finite 6-DOF state values")
+        x0 = check_start_state(x0, model)
     sim = Simulator(model, sim_config)
     ctl = PolicyFeedback(policy, model, trim, dt=sim.dt, gains=gains, options=options, wind=wind)
     t0 = time.perf_counter()

@@ -873,6 +873,14 @@ def touchdown_dict(td: TouchdownState | None) -> dict[str, float] | None:
             "theta_deg": math.degrees(td.theta), "rotor_pct": 100.0 * td.rotor_fraction}  # fmt: skip
 
 
+def check_start_state(x0: object, model: HelicopterModel) -> FloatArray:
+    """``x0`` as a float copy if it is a finite 6-DOF state of ``model``, else one :class:`TrackerError` line."""
+    x = np.array(x0, dtype=float)
+    if x.shape != (model.layout.size,) or not np.all(np.isfinite(x)):
+        raise TrackerError(f"x0 has shape {x.shape}: need {model.layout.size} finite 6-DOF state values")
+    return x
+
+
 def _check_trajectory(trajectory: object) -> Trajectory:
     if not isinstance(trajectory, Trajectory):
         raise TrackerError(f"trajectory must be an autorot.planning.Trajectory, got {type(trajectory).__name__}")
@@ -987,13 +995,9 @@ def track(
     every = max(1, round(gains.period / sim.dt))
     tracker = Tracker(gains=gains, u_trim=trim.controls, psi0=0.0, h=every * sim.dt, gear=model.gear)
     if x0 is None:
-        x0 = initial_state(model, trim, height0)
-        # the entry's rotor speed (the paper's 95 / 90 % cases 6b, 6c): the power-on trim's rotor, slowed at the failure
-        x0[State.OMEGA] *= float(x0_3[State3.OMEGA]) / model.vehicle.rotor_speed_nominal
+        x0 = initial_state(model, trim, height0, float(x0_3[State3.OMEGA]) / model.vehicle.rotor_speed_nominal)
     else:
-        x0 = np.array(x0, dtype=float)
-        if x0.shape != (model.layout.size,) or not np.all(np.isfinite(x0)):
-            raise TrackerError(f"x0 has shape {x0.shape}: need {model.layout.size} finite 6-DOF state values")
+        x0 = check_start_state(x0, model)
     rec = _Recorder(tracker, trajectory, model.gear, every, model.vehicle.rotor_speed_nominal, replanner)
     duration = float(trajectory.t[-1]) + float(extra_time_s)
     t0 = time.perf_counter()
