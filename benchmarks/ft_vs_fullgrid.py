@@ -37,6 +37,7 @@ from autorot.dp.ftsolve import FTIteration, FTSettings, solve_ft  # noqa: E402
 from autorot.dp.fullgrid import IterationRecord, Result, interpolate, solve_sl_policy_iteration  # noqa: E402
 from autorot.dp.semilag import sl_bellman  # noqa: E402
 from autorot.dp.transform import TransformedValue  # noqa: E402
+from autorot.ft import FunctionTrain  # noqa: E402
 from autorot.io import SolveSpec, problem_grid, write_text_atomic  # noqa: E402
 from autorot.planning.cases import CASES, case_state  # noqa: E402
 from autorot.planning.planner import plan  # noqa: E402
@@ -44,6 +45,7 @@ from autorot.planning.policy import ValuePolicy  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 SAMPLE_NODES = 500
+RANKS_FOR_BOUNDS = [5, 10, 15, 20, 30, 40, 50, 70, 100]
 
 
 def log(msg: str) -> None:
@@ -115,6 +117,35 @@ def touchdowns(problem, value, scheme, search) -> dict:
     return out
 
 
+def unfolding_tails(a: np.ndarray) -> list[np.ndarray]:
+    """Each of the d - 1 unfoldings of ``a``: the relative Frobenius error of its best rank-r matrix, r = 0, 1, ..."""
+    tails = []
+    norm2 = float(np.sum(a * a))
+    for k in range(1, a.ndim):
+        s = np.linalg.svd(a.reshape(math.prod(a.shape[:k]), -1), compute_uv=False)
+        tail2 = np.concatenate([np.cumsum((s * s)[::-1])[::-1], [0.0]])
+        tails.append(np.sqrt(np.maximum(tail2, 0.0) / norm2))
+    return tails
+
+
+def rank_bounds(grid, a: np.ndarray, ranks: list[int], full_bytes: int) -> list[dict]:
+    """What any tensor train of ranks <= r can do for the oracle's array ``a``.
+
+    ``lower``: the largest relative error of the best rank-r matrix of any unfolding, a lower bound on every
+    train's error (its unfoldings have rank <= r). ``tt_svd``: the error of one train that reaches it within
+    sqrt(d - 1) (Oseledets 2011, Thm 2.2), with its size and the memory ratio against the oracle's arrays.
+    """
+    tails = unfolding_tails(a)
+    rows = []
+    for r in ranks:
+        lower = max(float(t[min(r, t.size - 1)]) for t in tails)
+        tt = FunctionTrain.from_full(grid, a, tol=1e-15, r_max=r)
+        err = float(np.linalg.norm(tt.to_full() - a) / np.linalg.norm(a))
+        rows.append({"rank": r, "lower_bound": lower, "tt_svd_error": err, "tt_svd_bytes": tt.nbytes,
+                     "memory_ratio": full_bytes / tt.nbytes, "ranks": list(tt.ranks)})  # fmt: skip
+    return rows
+
+
 def history_rows(history) -> list[dict]:
     keep = ("iteration", "kind", "rel_residual", "wall_time_s", "drift_evaluations", "node_evaluations", "ranks")
     return [{k: v for k, v in asdict(h).items() if k in keep} for h in history]
@@ -150,6 +181,7 @@ def run_sl(args: argparse.Namespace) -> None:
     td_or = touchdowns(problem, oracle, scheme, search)
     td_ft = touchdowns(problem, ft_value, scheme, search)
     mem_full = full.memory.total_bytes
+    bounds = rank_bounds(grid, full.stored, RANKS_FOR_BOUNDS, mem_full)
     rows = {
         "scheme": "semi_lagrangian", "n": args.n, "nodes": grid.size, "max_rank": spec.r_max,
         "ft_status": ft.status.name.lower(), "ft_sweeps": len(ft.history), "ft_final_ranks": list(ft.value.ranks),
@@ -183,6 +215,9 @@ def run_sl(args: argparse.Namespace) -> None:
                 cells.append(f"{td['vz_mps']:10.2f} {td['vx_mps']:5.2f} {td['theta_deg']:6.1f}  "
                              f"{'yes' if td['safe'] else 'no':8s}")  # fmt: skip
         print(f"{name:5s} | {cells[0]} | {cells[1]}")
+    print("\nany train of the oracle's stored value: rank, lower bound on the error, TT-SVD error, memory ratio")
+    for b in bounds:
+        print(f"{b['rank']:4d}  {b['lower_bound']:.2e}  {b['tt_svd_error']:.2e}  {b['memory_ratio']:8.0f}x")
     out = {
         "meta": {"command": " ".join(sys.argv), "spec": asdict(spec), "scheme": asdict(scheme),
                  "transform": asdict(transform), "search": repr(search), "oracle_tol": args.oracle_tol,
@@ -193,6 +228,7 @@ def run_sl(args: argparse.Namespace) -> None:
         "control_agreement": agree,
         "memory_full": asdict(full.memory),
         "touchdowns": {"full": td_or, "ft": td_ft},
+        "rank_bounds_stored": bounds,
         "history": {"full": history_rows(full.history), "ft": history_rows(ft.history)},
     }  # fmt: skip
     if args.save_oracle:

@@ -8,7 +8,9 @@ the train's cores (``reader="train"``), and the numpy reference path (``ValuePol
 in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``): the
 floor the model's right-hand side sets; and the planner's default, the greedy plan with the rollout repair
 of a plan that does not land (:mod:`autorot.planning.repair`; its continuations fly in lock-step batches on
-numba's threads). Reported: the median over the cases of each case's median time, the
+numba's threads). The compiled plans are timed twice: with numba's threads (each step's search shares its
+candidates among them, the default when there is more than one) and on one thread. Reported: the median over
+the cases of each case's median time, the
 ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
 compiled policy and its first call in this process, from numba's disk cache if present, and the same in a
 subprocess with an empty cache).
@@ -146,13 +148,16 @@ def main() -> None:
         x0 = case_state(case, problem.model.vehicle)
         t_fast, res = timed(lambda x0=x0: plan(x0, problem, fast, repair_with=None), args.repeats)
         steps = len(res.trajectory.u)
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)  # the same plans with each step's candidates on one thread
+        t_one, res_one = timed(lambda x0=x0: plan(x0, problem, fast, repair_with=None), args.repeats)
+        numba.set_num_threads(threads)
         t_train, res_train = timed(lambda x0=x0: plan(x0, problem, by_train, repair_with=None), args.repeats)
         t_slow, res_slow = timed(lambda x0=x0: plan(x0, problem, slow, repair_with=None), args.numpy_repeats)
         t_default, res_default = timed(lambda x0=x0: plan(x0, problem, fast), args.repeats)
         t_bare, _ = timed(lambda x0=x0, n=steps: simulate(x0, u_fixed, 0.05, 0.05 * n, problem.model), args.repeats)
         xs = problem.normalize(res.trajectory.x[:-1])
         before = fast.drift_evaluations
-        threads = numba.get_num_threads()
         numba.set_num_threads(1)  # the greedy control alone, on one thread as inside a plan
         t_policy, _ = timed(lambda xs=xs: fast.normalized(xs), args.repeats)
         numba.set_num_threads(threads)
@@ -162,6 +167,8 @@ def main() -> None:
         rows.append({
             "case": case, "steps": steps, "termination": res.trajectory.termination.value,
             "landed_safely": res.landed_safely, "compiled_ms": 1e3 * t_fast,
+            "compiled_one_thread_ms": 1e3 * t_one, "one_thread_over_threads": t_one / t_fast,
+            "same_as_one_thread": bool(np.array_equal(res.trajectory.x, res_one.trajectory.x)),
             "repaired": res_default.repair is not None, "with_repair_ms": 1e3 * t_default,
             "with_repair_landed_safely": res_default.landed_safely, "train_reader_ms": 1e3 * t_train,
             "numpy_ms": 1e3 * t_slow, "train_reader_over_compiled": t_train / t_fast,
@@ -171,7 +178,8 @@ def main() -> None:
             "max_state_difference_train_reader_vs_compiled": diff_train,
         })  # fmt: skip
         r = rows[-1]
-        sys.stderr.write(f"case {case:3s} {steps:4d} steps  compiled {r['compiled_ms']:8.1f} ms  train reader "
+        sys.stderr.write(f"case {case:3s} {steps:4d} steps  compiled {r['compiled_ms']:8.1f} ms (one thread "
+                         f"{r['compiled_one_thread_ms']:.1f})  train reader "
                          f"{r['train_reader_ms']:8.1f} ms  numpy "
                          f"{r['numpy_ms']:8.1f} ms  bare RK4 {r['bare_rk4_ms']:6.1f} ms  policy "
                          f"{r['policy_us_per_step']:6.0f} us/step  diff {diff:.1e}  with repair "
@@ -182,6 +190,9 @@ def main() -> None:
 
     summary = {
         "median_compiled_ms": med("compiled_ms"),
+        "median_compiled_one_thread_ms": med("compiled_one_thread_ms"),
+        "one_thread_over_threads": med("one_thread_over_threads"),
+        "threads_same_trajectories": all(r["same_as_one_thread"] for r in rows),
         "median_with_repair_ms": med("with_repair_ms"),
         "repaired_cases": [r["case"] for r in rows if r["repaired"]],
         "repaired_ms": [r["with_repair_ms"] for r in rows if r["repaired"]],

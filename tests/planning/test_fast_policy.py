@@ -17,6 +17,7 @@ import itertools
 import re
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
@@ -202,6 +203,35 @@ def test_jit_cache_guard_covers_the_inlined_modules():
     assert {f"../model/{n}" for n in autorot.model.COMPILED_SOURCES} <= sources
     assert {"../dp/problem.py", "../dp/semilag.py"} <= sources
     assert all((pkg / s).is_file() for s in sources)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+def test_candidates_on_threads_equal_the_serial_search_bit_for_bit(rng):
+    """With more than one numba thread a single state's search (a plan's step, a feedback call) shares each
+    level's candidates among the threads; the values, controls, drift counts and whole plans must be those of
+    the search on one thread, bit for bit (train and dense readers, several starts)."""
+    problem = Problem(faces="soft", landing_penalty="exceedance")
+    x = _states(problem, rng, n=30)
+    before = numba.get_num_threads()
+    try:
+        for reader, search in (("train", ControlSearch()), ("dense", ControlSearch(starts=3))):
+            policy = CompiledSLPolicy(problem, _random_train(problem, seed=7, rank=4, n=6), SemiLagrangian(),
+                                      search, reader=reader)  # fmt: skip
+            value = TransformedValue(_random_train(problem, seed=5), ValueTransform(kind="log", scale=5.0))
+            planner = ValuePolicy(problem, value, scheme=SemiLagrangian(), search=search, reader=reader)
+            x0 = case_state("1", problem.model.vehicle)
+            runs = {}
+            for threads in (1, 2):
+                numba.set_num_threads(threads)
+                assert _fast_policy._candidates_in_parallel() == (threads > 1)
+                rows = [policy.bellman(x[k : k + 1]) for k in range(len(x))]
+                runs[threads] = (rows, planner.rollout(x0, t_max=3.0))
+            for (q1, u1, d1), (q2, u2, d2) in zip(runs[1][0], runs[2][0], strict=True):
+                assert np.array_equal(q1, q2) and np.array_equal(u1, u2, equal_nan=True) and d1 == d2
+            a, b = runs[1][1], runs[2][1]
+            assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u) and len(a.t) > 10
+    finally:
+        numba.set_num_threads(before)
 
 
 def test_compiled_rollout_flies_the_step_by_step_rollout_bit_for_bit():

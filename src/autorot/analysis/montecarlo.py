@@ -579,8 +579,17 @@ def sweep_executor(scheduler: str | None = None, workers: int | None = None) -> 
     if workers == 0:
         yield SerialExecutor()
         return
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=worker_context()) as pool:
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=worker_context(), initializer=one_numba_thread) as pool:
         yield pool
+
+
+def one_numba_thread() -> None:
+    """A pool worker's initializer: numba on one thread. The pool already keeps every core busy with a run
+    each; a single state's greedy search would otherwise share its candidates among the threads of every
+    worker, more threads than cores."""
+    import numba
+
+    numba.set_num_threads(1)
 
 
 def worker_context() -> multiprocessing.context.BaseContext:

@@ -196,8 +196,10 @@ class CompiledSLPolicy:
         n = x.shape[0]
         out_v, out_u = np.empty(n), np.empty((n, 2))
         status = np.zeros(2, dtype=np.int64)
-        kernel = _greedy_batch_parallel if n >= PARALLEL_MIN_STATES else _greedy_batch
-        drifts = kernel(x, *self._tables, out_v, out_u, status)
+        if n >= PARALLEL_MIN_STATES:
+            drifts = _greedy_batch_parallel(x, *self._tables, out_v, out_u, status)
+        else:
+            drifts = _greedy_batch(x, *self._tables, out_v, out_u, status, _candidates_in_parallel())
         _raise_for(status)
         return out_v, out_u, int(drifts)
 
@@ -219,9 +221,15 @@ class CompiledSLPolicy:
         # fresh writable copies: a read-only box (the problem's) would be another numba signature, compiled
         # inside the first timed plan instead of at construction
         k, end, drifts = _greedy_rollout(x0, steps, float(dt), np.array(lo, dtype=float), np.array(hi, dtype=float),
-                                         *self._tables, xs, us, status)  # fmt: skip
+                                         *self._tables, xs, us, status, _candidates_in_parallel())  # fmt: skip
         _raise_for(status)
         return xs[: k + 1], us[:k], int(end), int(drifts)
+
+
+def _candidates_in_parallel() -> int:
+    """1 when numba has more than one thread: a single state's search then shares each level's candidates
+    among them (a batch of states shares the states instead)."""
+    return int(numba.get_num_threads() > 1)
 
 
 def _chosen_reader(reader: str, nodes: int) -> str:
@@ -469,6 +477,27 @@ def _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores, core_start
     return g * duration + np.exp(-f[_BETA] * duration) * after, bad
 
 
+@numba.njit(parallel=True, **_JIT)
+def _level(x, u0s, u1s, n, q, bads, g_state, p, f, i, nodes, node_start, cores, core_start, ranks, w, par
+           ):  # fmt: skip  # pragma: no cover - compiled
+    """The objectives ``q[:n]`` of the candidates ``(u0s[k], u1s[k])`` of one search level; returns their status
+    bits. ``par`` 1: the candidates are shared among numba's threads, each with its own scratch rows (the same
+    arithmetic per candidate as serially); 0: one loop on the caller's thread with ``w``."""
+    if par:
+        for k in numba.prange(n):
+            wk = np.empty_like(w)
+            q[k], bads[k] = _objective(x, u0s[k], u1s[k], g_state, p, f, i, nodes, node_start, cores, core_start,
+                                       ranks, wk)  # fmt: skip
+    else:
+        for k in range(n):
+            q[k], bads[k] = _objective(x, u0s[k], u1s[k], g_state, p, f, i, nodes, node_start, cores, core_start,
+                                       ranks, w)  # fmt: skip
+    status = 0
+    for k in range(n):
+        status |= int(bads[k])
+    return status
+
+
 @numba.njit(**_JIT)
 def _first_min(q, n):  # pragma: no cover - compiled
     """np.argmin over q[:n]: the first minimum, or the first NaN if there is one."""
@@ -490,8 +519,12 @@ def _before(a, b):  # pragma: no cover - compiled
 
 
 @numba.njit(**_JIT)
-def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best):  # pragma: no cover
-    """Coarse grid, starts, zooms (bellman._search at one state). Returns (u0, u1, q, candidates, status)."""
+def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best, par
+            ):  # fmt: skip  # pragma: no cover - compiled
+    """Coarse grid, starts, zooms (bellman._search at one state). Returns (u0, u1, q, candidates, status).
+
+    ``par`` 1 evaluates each level's candidates on numba's threads (:func:`_level`; the same values, and the
+    minimum is then taken serially, so the result is the serial search's bit for bit)."""
     nc = coarse.shape[0]
     side = i[_I_COARSE]  # points per control dimension; nc = side^2
     nz = zoom_t.shape[0]
@@ -500,12 +533,9 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
     if i[_I_FACES] == 2:
         g_state = face_penalty_form(x, f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6], f[_FACE_LAYER],
                                     f[_FACE_COST])  # fmt: skip
-    status = 0
     q0 = best[0]
-    for k in range(nc):
-        q0[k], bad = _objective(x, coarse[k, 0], coarse[k, 1], g_state, p, f, i, nodes, node_start, cores,
-                                core_start, ranks, w)  # fmt: skip
-        status |= bad
+    status = _level(x, coarse[:, 0], coarse[:, 1], nc, q0, best[11], g_state, p, f, i, nodes, node_start, cores,
+                    core_start, ranks, w, par)  # fmt: skip
     n_start = min(starts, nc)
     bu0, bu1, bq, wd0, wd1 = best[1], best[2], best[3], best[4], best[5]
     if starts == 1:
@@ -542,19 +572,19 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
         wd0[s] = (hi0 - lo0) / (side - 1)
         wd1[s] = (hi1 - lo1) / (side - 1)
     qz = best[8]
-    for _level in range(zooms):
+    for _zoom_level in range(zooms):
         for s in range(n_start):
             a0 = np.maximum(bu0[s] - wd0[s], lo0)
             c0 = np.minimum(bu0[s] + wd0[s], hi0)
             a1 = np.maximum(bu1[s] - wd1[s], lo1)
             c1 = np.minimum(bu1[s] + wd1[s], hi1)
+            zu0, zu1 = best[9], best[10]
             for a in range(nz):
                 for b in range(nz):
-                    u0 = a0 + (c0 - a0) * zoom_t[a]
-                    u1 = a1 + (c1 - a1) * zoom_t[b]
-                    qz[a * nz + b], bad = _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores,
-                                                     core_start, ranks, w)  # fmt: skip
-                    status |= bad
+                    zu0[a * nz + b] = a0 + (c0 - a0) * zoom_t[a]
+                    zu1[a * nz + b] = a1 + (c1 - a1) * zoom_t[b]
+            status |= _level(x, zu0, zu1, nz * nz, qz, best[11], g_state, p, f, i, nodes, node_start, cores,
+                             core_start, ranks, w, par)  # fmt: skip
             k = _first_min(qz, nz * nz)
             if qz[k] < bq[s]:  # the start is the centre of its window: this only decides exact ties
                 bu0[s] = a0 + (c0 - a0) * zoom_t[k // nz]
@@ -573,12 +603,12 @@ def _scratch(ranks, coarse, zoom_t, i):  # pragma: no cover - compiled
     for k in range(ranks.shape[0]):
         rmax = max(rmax, ranks[k])
     width = max(coarse.shape[0], zoom_t.shape[0] * zoom_t.shape[0], i[_I_STARTS])
-    return np.empty((6, max(rmax, 6))), np.empty((9, width))
+    return np.empty((6, max(rmax, 6))), np.empty((12, width))
 
 
 @numba.njit(**_JIT)
 def _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best, out_v,
-                out_u):  # fmt: skip  # pragma: no cover - compiled
+                out_u, par):  # fmt: skip  # pragma: no cover - compiled
     """State r of a batch into ``out_v[r]``, ``out_u[r]`` (psi and NaN controls on the ground). Returns
     (candidates searched, status bits)."""
     x = xs[r]
@@ -586,7 +616,8 @@ def _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coa
         out_v[r] = _terminal(x, f, i[_I_EXCEEDANCE])
         out_u[r, 0], out_u[r, 1] = np.nan, np.nan
         return 0, 0
-    u0, u1, q, k, bad = _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best)
+    u0, u1, q, k, bad = _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w, best,
+                                par)  # fmt: skip
     out_v[r], out_u[r, 0], out_u[r, 1] = q, u0, u1
     return k, bad
 
@@ -605,15 +636,17 @@ def _batch_result(cand, bad_of, status, i):  # pragma: no cover - compiled
 
 @numba.njit(**_JIT)
 def _greedy_batch(xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, out_v, out_u,
-                  status):  # fmt: skip  # pragma: no cover - compiled
-    """``sl_bellman`` at states xs (n, 6): psi and NaN controls on the ground. Returns the drift evaluations."""
+                  status, par):  # fmt: skip  # pragma: no cover - compiled
+    """``sl_bellman`` at states xs (n, 6): psi and NaN controls on the ground. Returns the drift evaluations.
+
+    ``par`` 1: each state's candidates are evaluated on numba's threads (:func:`_level`)."""
     n = xs.shape[0]
     cand = np.zeros(n, dtype=np.int64)
     bad_of = np.zeros(n, dtype=np.int64)
     w, best = _scratch(ranks, coarse, zoom_t, i)
     for r in range(n):
         cand[r], bad_of[r] = _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t,
-                                         w, best, out_v, out_u)  # fmt: skip
+                                         w, best, out_v, out_u, par)  # fmt: skip
     return _batch_result(cand, bad_of, status, i)
 
 
@@ -628,18 +661,18 @@ def _greedy_batch_parallel(xs, p, f, i, nodes, node_start, cores, core_start, ra
     for r in numba.prange(n):
         w, best = _scratch(ranks, coarse, zoom_t, i)
         cand[r], bad_of[r] = _greedy_row(r, xs, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t,
-                                         w, best, out_v, out_u)  # fmt: skip
+                                         w, best, out_v, out_u, 0)  # fmt: skip
     return _batch_result(cand, bad_of, status, i)
 
 
 @numba.njit(**_JIT)
 def _greedy_rollout(x0, steps, dt, box_lo, box_hi, p, f, i, nodes, node_start, cores, core_start, ranks, coarse,
-                    zoom_t, xs, us, status):  # fmt: skip  # pragma: no cover - compiled
+                    zoom_t, xs, us, status, par):  # fmt: skip  # pragma: no cover - compiled
     """``rollout`` under the greedy control, in SI units: at each step the greedy control of the normalised
     state (eq 18, as ``Problem.normalize``) is held over one classical RK4 step (the model's ``rk4_into``),
     until the ground (z >= 0), a state outside ``box_lo``/``box_hi`` (SI), a failed inflow solve, or ``steps``
-    steps. Fills ``xs`` (steps + 1, 6) and ``us`` (steps, 2); returns (steps flown, FLYING / DOWN / OUT,
-    drift evaluations of the searches)."""
+    steps; ``par`` as in :func:`_greedy`. Fills ``xs`` (steps + 1, 6) and ``us`` (steps, 2); returns (steps
+    flown, FLYING / DOWN / OUT, drift evaluations of the searches)."""
     s, cs = f[_XSCALE : _XSCALE + 6], f[_USCALE : _USCALE + 2]
     w, best = _scratch(ranks, coarse, zoom_t, i)
     work = np.empty((5, 6))
@@ -651,7 +684,7 @@ def _greedy_rollout(x0, steps, dt, box_lo, box_hi, p, f, i, nodes, node_start, c
         for j in range(6):
             xn[j] = xs[k, j] * s[j]
         u0, u1, _, cand, bad = _greedy(xn, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w,
-                                       best)  # fmt: skip
+                                       best, par)  # fmt: skip
         drifts += cand * per
         status[0] |= bad
         us[k, 0], us[k, 1] = u0 / cs[0], u1 / cs[1]
