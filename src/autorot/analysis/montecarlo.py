@@ -52,6 +52,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Protocol
 
+import numba
 import numpy as np
 
 from .._files import atomic_path
@@ -579,17 +580,8 @@ def sweep_executor(scheduler: str | None = None, workers: int | None = None) -> 
     if workers == 0:
         yield SerialExecutor()
         return
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=worker_context(), initializer=one_numba_thread) as pool:
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=worker_context()) as pool:
         yield pool
-
-
-def one_numba_thread() -> None:
-    """A pool worker's initializer: numba on one thread. The pool already keeps every core busy with a run
-    each; a single state's greedy search would otherwise share its candidates among the threads of every
-    worker, more threads than cores."""
-    import numba
-
-    numba.set_num_threads(1)
 
 
 def worker_context() -> multiprocessing.context.BaseContext:
@@ -599,8 +591,18 @@ def worker_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("spawn")
 
 
-def _fly(flight: Callable[[RunConfig], RunOutcome], config: SweepConfig, index: int) -> RunOutcome:
-    out = flight(draw_run(config, index))
+def _fly(flight: Callable[[RunConfig], RunOutcome], config: SweepConfig, index: int, one_thread: bool = False
+         ) -> RunOutcome:  # fmt: skip
+    """Run ``index`` of the sweep. ``one_thread``: numba on one thread for the run (in a pool or on a cluster,
+    whose workers already keep every core busy, a single state's greedy search would otherwise share its
+    candidates among more threads than there are cores); the thread's setting is restored afterwards."""
+    threads = numba.get_num_threads()
+    if one_thread:
+        numba.set_num_threads(1)
+    try:
+        out = flight(draw_run(config, index))
+    finally:
+        numba.set_num_threads(threads)
     if not isinstance(out, RunOutcome) or out.index != index:
         raise TypeError(f"flight returned {out!r} for run {index}: need a RunOutcome with index {index}")
     return out
@@ -734,7 +736,8 @@ def run_sweep(
     outcomes: dict[int, RunOutcome] = {}
     bar = tqdm(total=config.runs, unit="run", desc="sweep", file=progress_file or sys.stderr, disable=not progress)
     try:
-        futures = {executor.submit(_fly, flight, config, i): i for i in range(config.runs)}
+        one_thread = not isinstance(executor, SerialExecutor)
+        futures = {executor.submit(_fly, flight, config, i, one_thread): i for i in range(config.runs)}
         for fut in cf.as_completed(futures):
             out = fut.result()
             outcomes[futures[fut]] = out
