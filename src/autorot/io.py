@@ -155,8 +155,8 @@ class SolveSpec:
                           estimator=self.estimator)  # fmt: skip
 
 
-# The recipe of the packaged value function and of `autorot solve`'s defaults (README, "Dynamic programming: the
-# first safe landings"): the exact full-grid iteration on the landing grid at N = 13 (573,300 nodes; 7 Bellman
+# The recipe of the packaged value function and of `autorot solve`'s defaults (README, "The packaged value
+# function and its plans"): the exact full-grid iteration on the landing grid at N = 13 (573,300 nodes; 7 Bellman
 # sweeps of ~3 min, each followed by up to 20 fixed-policy sweeps of ~2 s), compressed once by TT-SVD to rank
 # 120. The rank was chosen on a first scan (teneva's SVD of the same solution: r 20 / 40 / 80 / 120 landed
 # 0 / 3 / 4 / 7 of the 8 paper starts); with FunctionTrain.from_full, r 100 / 120 / 140 / 160 / 200 land

@@ -80,9 +80,9 @@ def test_plan_cli(capsys, tmp_path, value):
     assert code == 2 and err.count("\n") == 1
 
 
-# the paper starts the packaged value's greedy plans land safely (README, "the first safe landings"); 2 touches
-# down at v_x 3.3 m/s, 4 and 6b reach the rotor-speed floor just above the ground (all three are repaired:
-# test_repair.py)
+# the paper starts the packaged value's greedy plans land safely (README, "The packaged value function and its
+# plans"); 2 touches down at v_x 3.3 m/s, 4 and 6b reach the rotor-speed floor just above the ground (all three
+# are repaired: test_repair.py)
 PACKAGED_LANDS = ("1", "3", "6a", "6c", "6dof")
 
 
@@ -105,7 +105,7 @@ def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():
 
 @pytest.mark.xfail(strict=True, reason="the packaged (exact, landing-grid) value is pessimistic: at case 1 it predicts "
                    "5084 where its plan costs 1090; interpolating between nodes mixes in unlandable neighbours "
-                   "(README, 'the first safe landings')")  # fmt: skip
+                   "(README, 'The packaged value function and its plans')")  # fmt: skip
 def test_packaged_value_predicts_the_cost_of_its_own_plans():
     """For an exact value function the cost it predicts at a start is the cost of its greedy plan (up to the
     planner's finer step). Asked of the shipped value on the paper's cases: within a factor of 2."""

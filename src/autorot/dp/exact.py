@@ -2,7 +2,7 @@
 
 FT-DP (:func:`autorot.dp.ftsolve.solve_ft`) re-approximates the value by a cross after every sweep; on the
 autorotation problem each sweep's approximation error is picked up by the Bellman minimum and summed by the
-iteration, and its value is optimistic (README, "FT dynamic programming"). On a grid of a few 10^5 nodes the
+iteration, and its value is optimistic (docs/studies.md, "FT dynamic programming"). On a grid of a few 10^5 nodes the
 value can instead be iterated exactly on every node (:func:`autorot.dp.fullgrid.solve_sl_policy_iteration`,
 the same scheme, transform and control search) and compressed once at the end, by TT-SVD to a rank cap
 (:meth:`autorot.ft.FunctionTrain.from_full`): the planner, the files and the multigrid then see a function

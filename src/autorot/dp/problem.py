@@ -219,7 +219,7 @@ class Problem:
     Notes
     -----
     Changes from the paper in the defaults (:meth:`paper` gives the paper's set). The first two are from the
-    full-grid study of planner.md §7; the rest were measured on our FT-DP (README, "FT dynamic programming"):
+    full-grid study of planner.md §7; the rest were measured on our FT-DP (docs/studies.md, "FT dynamic programming"):
 
     - ``discount = 0.01`` /s (the spec's example 0.1 in :meth:`paper`): discounting rewards spending energy
       early; at beta = 0.1 the study's rotor decayed to 60 % and fell without flare (v_z 14-15 m/s), at

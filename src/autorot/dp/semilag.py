@@ -3,7 +3,7 @@
 The Markov chain approximation (:mod:`autorot.dp.mca`) moves to a *neighbouring* node after a holding time
 ``dt ~ h / |b|`` (a few hundredths of a second on a fine 6-D grid), so a value iteration needs hundreds of
 sweeps to carry the ground condition up to 120 m, and every sweep of FT-DP adds the error of one cross
-approximation: planner.md §7's full-grid study, and our FT runs (README, "FT dynamic programming"), found the
+approximation: planner.md §7's full-grid study, and our FT runs (docs/studies.md, "FT dynamic programming"), found the
 MCA's many small steps amplify that error. The semi-Lagrangian scheme (Falcone & Ferretti, *Semi-Lagrangian
 Approximation Schemes for Linear and Hamilton-Jacobi Equations*, SIAM 2013, ch. 8) takes a step of the flow
 itself, ``x' = x + int b dt`` over a fixed ``dt`` (0.25 s by default, as in planner.md §7), and reads the value

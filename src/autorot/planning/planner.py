@@ -74,7 +74,7 @@ class PlanResult:
     ``cost`` is J along the planned trajectory; ``predicted_cost`` is the value function at the initial state,
     the J it promises for its greedy policy. The two agree for an exact value function (up to the planner's
     finer step); a prediction far below the cost says the value function is optimistic there, and its plan is
-    not to be trusted (measured on the packaged value: planner README section "why FT-DP does not land").
+    not to be trusted (measured on the packaged value: docs/studies.md, "FT dynamic programming").
     """
 
     trajectory: Trajectory

@@ -1,7 +1,7 @@
 """Rollout repair of a greedy plan that does not land: Bertsekas' rollout algorithm, safety first.
 
 The greedy policy of a value function lands where the value function is accurate enough. Where it is not (the
-packaged value's grid is 13 heights by 7 rotor speeds; README, "Dynamic programming: the first safe landings"),
+packaged value's grid is 13 heights by 7 rotor speeds; README, "The packaged value function and its plans"),
 the greedy plan can miss the safe-landing set by centimetres per second or leave the rotor-speed floor a few
 centimetres above the ground, although a landing exists nearby. The rollout algorithm (D. P. Bertsekas,
 *Dynamic Programming and Optimal Control*, vol. I, 4th ed., sec. 6.4; Bertsekas, Tsitsiklis & Wu,
@@ -54,8 +54,8 @@ __all__ = ["NearMissSearch", "RepairReport", "RolloutRepair", "SearchCount", "fa
 @dataclass(frozen=True, kw_only=True)
 class RolloutRepair:
     """Settings of the rollout repair (module docstring). The defaults are the best of seven settings measured
-    on 103 greedy failures (README, "the rollout repair"): 64 repaired, against 57 with 0.25 s holds and
-    branch points in the last 3 s.
+    on 103 greedy failures (docs/studies.md, "The rollout repair's settings"): 64 repaired, against 57 with
+    0.25 s holds and branch points in the last 3 s.
 
     Parameters
     ----------
