@@ -128,6 +128,11 @@ class CompiledSLPolicy:
         same function to round-off (tests/planning/test_fast_policy.py); "auto" is dense when the grid has at
         most :data:`DENSE_MAX_NODES` nodes. The chosen one is :attr:`reader`.
 
+    Threads: a batch of :data:`PARALLEL_MIN_STATES` or more states shares its states among numba's threads; a
+    single state (a plan's step, a feedback call) shares each search level's candidates among them when numba
+    has more than one (``numba.set_num_threads``, ``NUMBA_NUM_THREADS``). Either way the results are the serial
+    kernel's bit for bit (tests/planning/test_fast_policy.py).
+
     Examples
     --------
     >>> import numpy as np
