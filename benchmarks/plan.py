@@ -207,7 +207,8 @@ def main() -> None:
         "median_policy_us_per_step": med("policy_us_per_step"),
         "compiled_over_bare_rk4": med("compiled_over_bare_rk4"),
         "numpy_over_compiled": med("numpy_over_compiled"),
-        "policy_share_of_compiled_plan": statistics.median(r["policy_ms"] / r["compiled_ms"] for r in rows),
+        "policy_share_of_one_thread_plan": statistics.median(r["policy_ms"] / r["compiled_one_thread_ms"]
+                                                             for r in rows),  # fmt: skip
         "drift_evaluations_per_step": med("drift_evaluations_per_step"),
         "same_trajectories": all(max(r["max_state_difference_numpy_vs_compiled"],
                                      r["max_state_difference_train_reader_vs_compiled"]) <= 1e-9 for r in rows),
