@@ -228,6 +228,9 @@ def test_feedback_flight_is_validated_described_and_flown():
         mc.ClosedLoopFlight(planner=mc.ScheduledPlanner(), feedback=FeedbackOptions())
     with pytest.raises(ValueError, match="replan_rate_hz None"):
         mc.ClosedLoopFlight(planner=planner, feedback=FeedbackOptions(), replan_rate_hz=10.0)
+    bare = mc.FTDPPlanner(problem=problem, value=load_value(PACKAGED_VALUE, problem).values())
+    with pytest.raises(ValueError, match="needs the planner's value as a ValuePolicy"):
+        mc.ClosedLoopFlight(planner=bare, feedback=FeedbackOptions())
     flight = mc.ClosedLoopFlight(planner=planner, feedback=FeedbackOptions())
     d = flight.describe()
     assert d["flight"] == "closed_loop_6dof_policy_feedback" and d["feedback_height"] == "wheel"

@@ -441,6 +441,12 @@ class ClosedLoopFlight:
                                  f"{type(self.planner).__name__}")  # fmt: skip
             if self.replan_rate_hz is not None:
                 raise ValueError("feedback flight replans every policy period; leave replan_rate_hz None")
+            from ..planning.policy import ValuePolicy
+
+            if not isinstance(self.planner.value, ValuePolicy):  # a bare train would be read without its scheme
+                raise ValueError("feedback flight needs the planner's value as a ValuePolicy (ValueFile.policy("
+                                 "problem) carries the scheme it was solved with), got "
+                                 f"{type(self.planner.value).__name__}")  # fmt: skip
 
     def describe(self) -> dict[str, Any]:
         d = getattr(self.planner, "describe", None)
@@ -508,12 +514,9 @@ class ClosedLoopFlight:
     def _fly_feedback(self, run: RunConfig, vehicle: Vehicle, model: HelicopterModel, trim, x: np.ndarray,
                       min_rotor: float, t_start: float) -> RunOutcome:  # fmt: skip
         """Step 3-4 with the value function as feedback (:func:`autorot.tracking.feedback.fly_feedback`)."""
-        from ..planning.policy import ValuePolicy
-
         planner = self.planner
         assert isinstance(planner, FTDPPlanner)  # __post_init__
-        value = planner.value
-        policy = value if isinstance(value, ValuePolicy) else ValuePolicy(planner.problem, value)
+        policy = planner.value  # a ValuePolicy (__post_init__)
         # as long as the plan-then-track flight may fly: the planner's 40 s limit and the extra time
         res = fly_feedback(policy, vehicle, gains=self.gains, options=self.feedback, safe=self.limits, model=model,
                            trim=trim, x0=x, wind=run.wind.shifted(run.delay), duration_s=40.0 + self.extra_time_s)
