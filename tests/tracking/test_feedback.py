@@ -47,7 +47,8 @@ def test_the_verdicts_rotor_floor_is_the_planning_box_floor(problem):
 @pytest.mark.parametrize(
     ("field", "value"),
     [("policy_period", 0.0), ("policy_period", math.nan), ("reset_height", -1.0), ("landing_pitch_max", 2.0),
-     ("pitch_following", -0.5), ("height", "cg"), ("velocity", "wind")],
+     ("pitch_following", -0.5), ("height", "cg"), ("velocity", "wind"), ("blend_heights", (20.0, 5.0)),
+     ("blend_heights", (5.0,)), ("blend_heights", (math.nan, 5.0))],
 )  # fmt: skip
 def test_bad_options_are_one_line_naming_the_field(field, value):
     with pytest.raises(TrackerError, match=f"FeedbackOptions.{field}") as err:
@@ -90,6 +91,28 @@ def test_a_state_outside_the_box_is_clamped_and_counted(policy, model, trim20):
     assert log.clamped.tolist() == [True, False]
     assert np.all(np.isfinite(log.u3))
     assert log.x3[0, 5] < policy.problem.state_lower[5]  # the log keeps the state as measured
+
+
+def test_the_wind_share_of_the_policys_velocity(policy, model, trim20):
+    """ "ground" gives the policy the earth velocity, "air" the air-relative one, "blend" the air-relative above
+    its band and the earth's below it, linear in the lowest wheel's height between; the wind is asked for."""
+    wind = lambda t: np.array([3.0, 0.0, -1.0])  # noqa: E731
+    x = initial_state(model, trim20, 30.0)
+    seen = {}
+    for velocity in ("ground", "air", "blend"):
+        ctl = PolicyFeedback(policy, model, trim20, dt=0.0035, wind=wind,
+                             options=FeedbackOptions(velocity=velocity, blend_heights=(5.0, 20.0)))  # fmt: skip
+        assert [ctl._air_share(h) for h in (0.0, 5.0, 12.5, 20.0, 60.0)] == {
+            "ground": [0.0] * 5, "air": [1.0] * 5, "blend": [0.0, 0.0, 0.5, 1.0, 1.0]}[velocity]
+        ctl._ask_policy(0.0, x)
+        seen[velocity] = ctl.log().x3[0]
+    height = -seen["ground"][0]
+    share = min(max((height - 5.0) / 15.0, 0.0), 1.0)
+    assert seen["air"][1] == pytest.approx(seen["ground"][1] - 3.0, abs=1e-12)
+    assert seen["air"][2] == pytest.approx(seen["ground"][2] + 1.0, abs=1e-12)
+    assert seen["blend"][1] == pytest.approx(seen["ground"][1] - 3.0 * share, abs=1e-12)
+    with pytest.raises(TrackerError, match="needs the wind"):
+        PolicyFeedback(policy, model, trim20, dt=0.0035, options=FeedbackOptions(velocity="blend"))
 
 
 def test_trim_offsets_put_the_policys_level_trim_on_the_6dof_trim(policy, model, trim20):

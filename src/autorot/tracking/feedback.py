@@ -87,7 +87,7 @@ __all__ = ["FeedbackOptions", "FeedbackResult", "PolicyFeedback", "fly_feedback"
 FloatArray = NDArray[np.float64]
 
 HEIGHT_SOURCES = ("wheel", "track")
-VELOCITY_SOURCES = ("ground", "air")
+VELOCITY_SOURCES = ("ground", "air", "blend")
 #: Longest flight of :func:`fly_feedback` before the run is stopped in the air, s.
 MAX_DURATION_S = 120.0
 
@@ -123,7 +123,12 @@ class FeedbackOptions:
         Velocity given to the policy: the earth (ground) velocity, or the velocity relative to the air (needs the
         wind, :func:`fly_feedback`'s ``wind``: an ideal wind estimate). The 3-DOF problem has no wind; its
         touchdown limits are ground-relative and its aerodynamics air-relative, so neither is exact. On seed-1
-        sweep draws 0-79 "ground" landed 30 and "air" 18 (session 9, README), hence the default.
+        sweep draws 0-79 "ground" landed 30 and "air" 18 (session 9, README), hence the default. "blend": the
+        air-relative velocity above ``blend_heights[1]``, the ground's below ``blend_heights[0]``, linear in the
+        lowest wheel's height between (also needs the wind). Measured on the same draws (session 10, README):
+        blend 5-20 m landed 25, 30-60 m 28, so "ground" stays.
+    blend_heights : tuple of 2 float
+        The band of "blend", m (lower < upper).
     """
 
     policy_period: float = 0.05
@@ -132,6 +137,7 @@ class FeedbackOptions:
     pitch_following: float = 1.0
     height: str = "wheel"
     velocity: str = "ground"
+    blend_heights: tuple[float, float] = (5.0, 20.0)
 
     def __post_init__(self) -> None:
         checks = (("policy_period", self.policy_period, 0.0, 1.0), ("reset_height", self.reset_height, 0.0, 10.0),
@@ -145,6 +151,11 @@ class FeedbackOptions:
         if self.velocity not in VELOCITY_SOURCES:
             raise TrackerError(f"FeedbackOptions.velocity = {self.velocity!r}: expected one of "
                                f"{', '.join(VELOCITY_SOURCES)}")  # fmt: skip
+        band = self.blend_heights
+        ok = isinstance(band, tuple) and len(band) == 2 and all(isinstance(b, int | float) for b in band)
+        if not (ok and 0.0 <= band[0] < band[1] <= 200.0):
+            raise TrackerError(f"FeedbackOptions.blend_heights = {self.blend_heights!r}: need 0 <= lower < upper "
+                               "<= 200 m")  # fmt: skip
 
 
 def policy_state(x: FloatArray, model: HelicopterModel, height: str = "wheel") -> FloatArray:
@@ -176,8 +187,9 @@ class PolicyFeedback:
         if not isinstance(policy, ValuePolicy):
             raise TrackerError(f"policy must be an autorot.planning.policy.ValuePolicy, got {type(policy).__name__}")
         self.options = FeedbackOptions() if options is None else options
-        if self.options.velocity == "air" and wind is None:
-            raise TrackerError("FeedbackOptions.velocity = 'air' needs the wind (wind=...), none was given")
+        if self.options.velocity != "ground" and wind is None:
+            raise TrackerError(f"FeedbackOptions.velocity = {self.options.velocity!r} needs the wind (wind=...), "
+                               "none was given")  # fmt: skip
         self.wind = wind
         self.policy = policy
         self.problem = policy.problem
@@ -204,10 +216,11 @@ class PolicyFeedback:
 
     def _ask_policy(self, t: float, x: FloatArray) -> None:
         x3 = policy_state(x, self.model, self.options.height)
-        if self.options.velocity == "air":
+        share = self._air_share(-float(x3[0]))
+        if share > 0.0:
             w = np.asarray(self.wind(t), dtype=float)  # type: ignore[misc]  (checked in __init__)
-            x3[1] -= w[0]
-            x3[2] -= w[2]
+            x3[1] -= share * w[0]
+            x3[2] -= share * w[2]
         xc = np.clip(x3, self._lower, self._upper)
         xc[0] = min(xc[0], -1e-6)  # on the ground face the policy has nothing to choose
         clamped = bool(np.any(xc != x3))
@@ -216,6 +229,15 @@ class PolicyFeedback:
         self.policy_seconds += time.perf_counter() - t0
         self.predicted = rk4(xc, self.u3, self.policy_every * self.h, self.problem.model)
         self.rows.append((t, x3, self.u3.copy(), clamped))
+
+    def _air_share(self, height: float) -> float:
+        """How much of the wind is taken out of the policy's velocity at ``height`` (m): 0 ground, 1 air."""
+        if self.options.velocity == "ground":
+            return 0.0
+        if self.options.velocity == "air":
+            return 1.0
+        lo, hi = self.options.blend_heights
+        return min(max((height - lo) / (hi - lo), 0.0), 1.0)
 
     def __call__(self, t: float, x: FloatArray, u_prev: FloatArray) -> FloatArray:
         if self.calls % self.every == 0:
