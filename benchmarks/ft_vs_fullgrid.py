@@ -46,6 +46,7 @@ from autorot.planning.policy import ValuePolicy  # noqa: E402
 RESULTS = Path(__file__).parent / "results"
 SAMPLE_NODES = 500
 RANKS_FOR_BOUNDS = [5, 10, 15, 20, 30, 40, 50, 70, 100]
+TARGET_DIFFERENCE = 1e-3  # issue 3: FT-DP within 1e-3 of the oracle with >= 100x less memory
 
 
 def log(msg: str) -> None:
@@ -128,6 +129,17 @@ def unfolding_tails(a: np.ndarray) -> list[np.ndarray]:
     return tails
 
 
+def smallest_train(a: np.ndarray, tol: float, full_bytes: int) -> dict:
+    """The least any tensor train within ``tol`` (relative Frobenius) of ``a`` must hold: each bond's rank at
+    least the smallest rank whose unfolding tail is <= tol (a necessary condition, bond by bond), hence at least
+    sum_k r_{k-1} n_k r_k numbers; with the memory ratio that leaves against ``full_bytes`` at most."""
+    bonds = [int(np.argmax(t <= tol)) for t in unfolding_tails(a)]
+    r = [1, *bonds, 1]
+    numbers = sum(r[k] * a.shape[k] * r[k + 1] for k in range(a.ndim))
+    return {"tol": tol, "min_bond_ranks": bonds, "min_numbers": numbers, "min_bytes": 8 * numbers,
+            "max_memory_ratio": full_bytes / (8 * numbers)}  # fmt: skip
+
+
 def rank_bounds(grid, a: np.ndarray, ranks: list[int], full_bytes: int) -> list[dict]:
     """What any tensor train of ranks <= r can do for the oracle's array ``a``.
 
@@ -182,6 +194,7 @@ def run_sl(args: argparse.Namespace) -> None:
     td_ft = touchdowns(problem, ft_value, scheme, search)
     mem_full = full.memory.total_bytes
     bounds = rank_bounds(grid, full.stored, RANKS_FOR_BOUNDS, mem_full)
+    within = smallest_train(full.stored, TARGET_DIFFERENCE, mem_full)
     rows = {
         "scheme": "semi_lagrangian", "n": args.n, "nodes": grid.size, "max_rank": spec.r_max,
         "ft_status": ft.status.name.lower(), "ft_sweeps": len(ft.history), "ft_final_ranks": list(ft.value.ranks),
@@ -218,6 +231,8 @@ def run_sl(args: argparse.Namespace) -> None:
     print("\nany train of the oracle's stored value: rank, lower bound on the error, TT-SVD error, memory ratio")
     for b in bounds:
         print(f"{b['rank']:4d}  {b['lower_bound']:.2e}  {b['tt_svd_error']:.2e}  {b['memory_ratio']:8.0f}x")
+    print(f"any train within {within['tol']:g}: bond ranks >= {within['min_bond_ranks']}, >= {within['min_bytes']} "
+          f"bytes, memory ratio <= {within['max_memory_ratio']:.1f}x")  # fmt: skip
     out = {
         "meta": {"command": " ".join(sys.argv), "spec": asdict(spec), "scheme": asdict(scheme),
                  "transform": asdict(transform), "search": repr(search), "oracle_tol": args.oracle_tol,
@@ -229,6 +244,7 @@ def run_sl(args: argparse.Namespace) -> None:
         "memory_full": asdict(full.memory),
         "touchdowns": {"full": td_or, "ft": td_ft},
         "rank_bounds_stored": bounds,
+        "smallest_train_within_target": within,
         "history": {"full": history_rows(full.history), "ft": history_rows(ft.history)},
     }  # fmt: skip
     if args.save_oracle:
