@@ -129,25 +129,25 @@ def unfolding_tails(a: np.ndarray) -> list[np.ndarray]:
     return tails
 
 
-def smallest_train(a: np.ndarray, tol: float, full_bytes: int) -> dict:
-    """The least any tensor train within ``tol`` (relative Frobenius) of ``a`` must hold: each bond's rank at
-    least the smallest rank whose unfolding tail is <= tol (a necessary condition, bond by bond), hence at least
-    sum_k r_{k-1} n_k r_k numbers; with the memory ratio that leaves against ``full_bytes`` at most."""
-    bonds = [int(np.argmax(t <= tol)) for t in unfolding_tails(a)]
+def smallest_train(tails: list[np.ndarray], shape: tuple[int, ...], tol: float, full_bytes: int) -> dict:
+    """The least any tensor train of ``shape`` within ``tol`` (relative Frobenius) of the array whose
+    :func:`unfolding_tails` are ``tails`` must hold: each bond's rank at least the smallest rank whose unfolding
+    tail is <= tol (a necessary condition, bond by bond), hence at least sum_k r_{k-1} n_k r_k numbers; with the
+    memory ratio that leaves against ``full_bytes`` at most."""
+    bonds = [int(np.argmax(t <= tol)) for t in tails]
     r = [1, *bonds, 1]
-    numbers = sum(r[k] * a.shape[k] * r[k + 1] for k in range(a.ndim))
+    numbers = sum(r[k] * shape[k] * r[k + 1] for k in range(len(shape)))
     return {"tol": tol, "min_bond_ranks": bonds, "min_numbers": numbers, "min_bytes": 8 * numbers,
             "max_memory_ratio": full_bytes / (8 * numbers)}  # fmt: skip
 
 
-def rank_bounds(grid, a: np.ndarray, ranks: list[int], full_bytes: int) -> list[dict]:
-    """What any tensor train of ranks <= r can do for the oracle's array ``a``.
+def rank_bounds(grid, a: np.ndarray, tails: list[np.ndarray], ranks: list[int], full_bytes: int) -> list[dict]:
+    """What any tensor train of ranks <= r can do for the oracle's array ``a`` (its :func:`unfolding_tails`).
 
     ``lower``: the largest relative error of the best rank-r matrix of any unfolding, a lower bound on every
     train's error (its unfoldings have rank <= r). ``tt_svd``: the error of one train that reaches it within
     sqrt(d - 1) (Oseledets 2011, Thm 2.2), with its size and the memory ratio against the oracle's arrays.
     """
-    tails = unfolding_tails(a)
     rows = []
     for r in ranks:
         lower = max(float(t[min(r, t.size - 1)]) for t in tails)
@@ -193,8 +193,9 @@ def run_sl(args: argparse.Namespace) -> None:
     td_or = touchdowns(problem, oracle, scheme, search)
     td_ft = touchdowns(problem, ft_value, scheme, search)
     mem_full = full.memory.total_bytes
-    bounds = rank_bounds(grid, full.stored, RANKS_FOR_BOUNDS, mem_full)
-    within = smallest_train(full.stored, TARGET_DIFFERENCE, mem_full)
+    tails = unfolding_tails(full.stored)  # the SVDs of its 5 unfoldings, once
+    bounds = rank_bounds(grid, full.stored, tails, RANKS_FOR_BOUNDS, mem_full)
+    within = smallest_train(tails, full.stored.shape, TARGET_DIFFERENCE, mem_full)
     rows = {
         "scheme": "semi_lagrangian", "n": args.n, "nodes": grid.size, "max_rank": spec.r_max,
         "ft_status": ft.status.name.lower(), "ft_sweeps": len(ft.history), "ft_final_ranks": list(ft.value.ranks),

@@ -441,8 +441,6 @@ class ClosedLoopFlight:
                                  f"{type(self.planner).__name__}")  # fmt: skip
             if self.replan_rate_hz is not None:
                 raise ValueError("feedback flight replans every policy period; leave replan_rate_hz None")
-            from ..planning.policy import ValuePolicy
-
             if not isinstance(self.planner.value, ValuePolicy):  # a bare train would be read without its scheme
                 raise ValueError("feedback flight needs the planner's value as a ValuePolicy (ValueFile.policy("
                                  "problem) carries the scheme it was solved with), got "
@@ -600,8 +598,7 @@ def _fly(flight: Callable[[RunConfig], RunOutcome], config: SweepConfig, index: 
     whose workers already keep every core busy, a single state's greedy search would otherwise share its
     candidates among more threads than there are cores); the thread's setting is restored afterwards."""
     threads = numba.get_num_threads()
-    if one_thread:
-        numba.set_num_threads(1)
+    numba.set_num_threads(1 if one_thread else threads)
     try:
         out = flight(draw_run(config, index))
     finally:

@@ -576,14 +576,13 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
     for s in range(n_start):
         wd0[s] = (hi0 - lo0) / (side - 1)
         wd1[s] = (hi1 - lo1) / (side - 1)
-    qz = best[8]
+    qz, zu0, zu1 = best[8], best[9], best[10]
     for _zoom_level in range(zooms):
         for s in range(n_start):
             a0 = np.maximum(bu0[s] - wd0[s], lo0)
             c0 = np.minimum(bu0[s] + wd0[s], hi0)
             a1 = np.maximum(bu1[s] - wd1[s], lo1)
             c1 = np.minimum(bu1[s] + wd1[s], hi1)
-            zu0, zu1 = best[9], best[10]
             for a in range(nz):
                 for b in range(nz):
                     zu0[a * nz + b] = a0 + (c0 - a0) * zoom_t[a]

@@ -8,7 +8,8 @@ asked for its greedy control there (the first control of the plan from that stat
 and the control is held until the next call. No trajectory is tracked, so there is nothing for a tracking error to
 accumulate in: what the 6-DOF does differently from the 3-DOF model (blade stall, no ground effect, lag of the
 flapping and inflow, a mass or wind the planner does not know) is answered by the next call from the state it led
-to. Each call costs one greedy step (0.33 ms median in the seed-0 sweep, README), not a whole plan (46 ms).
+to. Each call costs one greedy step (0.33 ms median in the seed-0 sweep, README), not a whole plan (32 ms on
+2 threads, README planner speed).
 
 The roll, heading and pitch-hold integrators have no anti-windup (the tracker's inner loop has): the cyclic and
 pedal limits are not reached in the paper-start flights (at most 80 % of the cyclic limit), but a flight that
@@ -125,7 +126,7 @@ class FeedbackOptions:
         touchdown limits are ground-relative and its aerodynamics air-relative, so neither is exact. On seed-1
         sweep draws 0-79 "ground" landed 30 and "air" 18 (session 9, README), hence the default. "blend": the
         air-relative velocity above ``blend_heights[1]``, the ground's below ``blend_heights[0]``, linear in the
-        lowest wheel's height between (also needs the wind). Measured on the same draws (session 10, README):
+        policy's height (``height``) between (also needs the wind). Measured on the same draws (session 10, README):
         blend 5-20 m landed 25, 30-60 m 28, so "ground" stays.
     blend_heights : tuple of 2 float
         The band of "blend", m (lower < upper).
