@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ._files import atomic_path
+from .dp._budget import SolveEstimate, check_fits, estimate_solve
 from .dp.exact import solve_exact
 from .dp.ftsolve import FTIteration, FTResult, FTSettings, FTStatus, solve_ft
 from .dp.problem import Problem
@@ -41,6 +42,7 @@ __all__ = [
 ]
 
 VALUE_FORMAT = "autorot-value/2"  # 2: the solve spec records the scheme, the transform and the grid
+MAX_LEVEL_NODES = 10_000  # nodes per dimension of a level, at most (a 6-D grid beyond is no solve's)
 
 
 class ValueFileError(ValueError):
@@ -113,12 +115,17 @@ class SolveSpec:
     solver: str = "ft"
 
     def __post_init__(self) -> None:
-        if not self.levels or any((not isinstance(n, int)) or n < 3 for n in self.levels):
-            raise ValueError(f"levels = {self.levels}: need integers >= 3 (nodes per dimension)")
+        if not self.levels or any((not isinstance(n, int)) or not 3 <= n <= MAX_LEVEL_NODES for n in self.levels):
+            raise ValueError(f"levels = {self.levels}: need integers in [3, {MAX_LEVEL_NODES}] (nodes per dimension)")
         if list(self.levels) != sorted(self.levels):
             raise ValueError(f"levels = {self.levels}: must increase (one-way multigrid, coarse to fine)")
         if not (isinstance(self.r_max, int) and 1 <= self.r_max <= 200):
             raise ValueError(f"max rank = {self.r_max}: must be an integer in [1, 200]")
+        if isinstance(self.iterations_per_level, bool) or not (isinstance(self.iterations_per_level, int)
+                                                               and self.iterations_per_level >= 1):  # fmt: skip
+            raise ValueError(f"iterations = {self.iterations_per_level}: must be an integer >= 1 (per level)")
+        if isinstance(self.policy_sweeps, bool) or not (isinstance(self.policy_sweeps, int) and self.policy_sweeps >= 0):
+            raise ValueError(f"policy sweeps = {self.policy_sweeps}: must be an integer >= 0")
         if self.method not in ("value_iteration", "policy_iteration"):
             raise ValueError(f"method = {self.method!r}: expected 'value_iteration' or 'policy_iteration'")
         if not (0.0 < self.tol < 1.0):
@@ -142,6 +149,13 @@ class SolveSpec:
     def level_grid(self, problem: Problem, n: int) -> Grid:
         """The grid of the level with ``n`` (height) nodes."""
         return problem_grid(problem, n, self.z_power, self.grid)
+
+    def estimate(self, problem: Problem) -> SolveEstimate:
+        """The expected nodes, peak memory and time of this solve (:func:`autorot.dp._budget.estimate_solve`)."""
+        shapes = [self.level_grid(problem, n).shape for n in self.levels]
+        return estimate_solve(shapes, solver=self.solver, r_max=self.r_max,
+                              iterations_per_level=self.iterations_per_level, policy_sweeps=self.policy_sweeps,
+                              double=self.estimator == "double")  # fmt: skip
 
     def semi_lagrangian(self) -> SemiLagrangian | None:
         return SemiLagrangian(dt=self.dt, dt_min=min(0.05, self.dt)) if self.scheme == "semi_lagrangian" else None
@@ -279,8 +293,13 @@ def save_value(path: str | os.PathLike, vf: ValueFile) -> Path:
 def load_value(path: str | os.PathLike, problem: Problem | None = None) -> ValueFile:
     """Read a value file; with ``problem``, reject a file made for another problem (digest mismatch)."""
     path = Path(path)
+    if path.is_dir():
+        raise ValueFileError(f"value file {path} is a folder, not a value file")
     if not path.is_file():
         raise FileNotFoundError(f"value file {path} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise ValueFileError(f"value file {path} is not an autorot value file (.npz, from `autorot solve`): not an "
+                             f"npz archive")  # fmt: skip
     try:
         with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:  # our handle: closed on any error
             arrays = {k: z[k] for k in z.files}
@@ -329,6 +348,7 @@ def default_value(
     spec = spec or EXACT_SPEC
     say(f"autorot: no value function for this problem yet; solving it once (levels "
         f"{','.join(map(str, spec.levels))}, rank <= {spec.r_max}) into {cached}")  # fmt: skip
+    say(f"autorot: {spec.estimate(problem).describe()}")
     return solve_to_file(problem, cached, spec, progress=lambda rec: say(
         f"  iteration {rec.iteration} ({rec.kind}): relative change {rec.rel_residual:.2e}, "
         f"holdout residual {rec.holdout_residual:.2e}"))  # fmt: skip
@@ -345,6 +365,7 @@ def solve_to_file(
     *,
     progress: Callable[[FTIteration], None] | None = None,
     sweep_progress: Callable[[int, int], None] | None = None,
+    max_memory: int | None = None,
 ) -> ValueFile:
     """Multilevel solve (``spec.solver``: FT-DP or the exact full-grid iteration) written to ``path``, with a
     checkpoint after every iteration (the exact solver's: after every outer iteration).
@@ -354,7 +375,12 @@ def solve_to_file(
     in progress; the policy cache is rebuilt on resume). On completion the final file is written atomically
     and the checkpoint removed. Ctrl-C leaves the checkpoint and re-raises KeyboardInterrupt.
     ``sweep_progress(done_nodes, total_nodes)`` follows the exact solver's Bellman sweeps (FT-DP: unused).
+
+    Before anything is allocated or written, :meth:`SolveSpec.estimate` is checked against ``max_memory`` bytes
+    (default: the memory available now): a solve that does not fit raises
+    :class:`~autorot.dp._budget.SolveTooLargeError` (a ValueError, one line).
     """
+    check_fits(spec.estimate(problem), max_memory)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = _partial_path(path)
@@ -399,7 +425,8 @@ def solve_to_file(
             raise KeyboardInterrupt
         if result.status is FTStatus.NOT_FINITE:
             break
-    assert value is not None
+    if value is None:  # SolveSpec requires iterations_per_level >= 1, so every level runs at least once
+        raise ValueError(f"solve of {path}: no level was solved (levels {spec.levels})")
     status = result.status.name.lower() if result is not None else "converged"
     final = ValueFile(value=value, problem_digest=problem.digest, spec=spec, status=status,
                       level=len(grids) - 1, history=tuple(history), complete=True)  # fmt: skip

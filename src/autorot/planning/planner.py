@@ -10,6 +10,7 @@ import numpy as np
 
 from ..dp.problem import Problem
 from ..dp.semilag import SemiLagrangian
+from ..dp.transform import TransformedValue
 from ..ft import FunctionTrain
 from ..model import State
 from .policy import ValuePolicy
@@ -17,7 +18,7 @@ from .repair import RepairReport, RolloutRepair, lands, repair
 from .rollout import Rollout, Termination
 from .trajectory import Trajectory, trajectory_from_rollout
 
-__all__ = ["PlanResult", "check_initial_state", "plan", "repaired", "trajectory_cost"]
+__all__ = ["PlanResult", "as_policy", "check_initial_state", "plan", "repaired", "trajectory_cost"]
 
 _NAMES = ("z", "v_x", "v_z", "theta", "q", "Omega")
 _UNITS = ("m", "m/s", "m/s", "deg", "deg/s", "rpm")
@@ -84,6 +85,7 @@ class PlanResult:
     rotor_speed_nominal: float
     predicted_cost: float = math.nan
     repair: RepairReport | None = None  # set when the greedy plan did not land and a repair was tried
+    kernel_load_s: float = 0.0  # one-time compile/load of the policy's kernels this plan paid for (not in plan_time_s)
 
     @property
     def min_rotor_pct(self) -> float:
@@ -115,6 +117,7 @@ class PlanResult:
             "cost": self.cost,
             "predicted_cost": self.predicted_cost if math.isfinite(self.predicted_cost) else None,
             "plan_time_s": self.plan_time_s,
+            "kernel_load_s": self.kernel_load_s,
             "trajectory_points": int(len(self.trajectory.t)),
             "termination": self.trajectory.termination.value,
             "message": self.trajectory.message,
@@ -122,10 +125,30 @@ class PlanResult:
         }
 
 
+def as_policy(value: ValuePolicy | TransformedValue, problem: Problem, *, scheme: SemiLagrangian | None = None,
+              what: str = "plan") -> ValuePolicy:
+    """The greedy policy of ``value``: a :class:`ValuePolicy` as it is, a :class:`TransformedValue` wrapped.
+
+    A bare :class:`~autorot.ft.FunctionTrain` is refused with one ``TypeError``: a train from a value file
+    holds the file's transform of v (``ValueFile.value``; the packaged one ``log(1 + v / 100)``), and read as v
+    it gives a plan that is wrong without any sign of it.
+    """
+    if isinstance(value, ValuePolicy):
+        return value
+    if isinstance(value, TransformedValue):
+        return ValuePolicy(problem, value, scheme=scheme)
+    if isinstance(value, FunctionTrain):
+        raise TypeError(f"{what}: value is a bare FunctionTrain, which does not say how it holds v (a file's train "
+                        "is its transform of v); pass ValueFile.policy(problem), ValueFile.values(), a "
+                        "TransformedValue(train, transform), or ValuePolicy(problem, train) for a train of v itself")
+    raise TypeError(f"{what}: value = {type(value).__name__}: expected a ValuePolicy (ValueFile.policy(problem)) "
+                    "or a TransformedValue (ValueFile.values())")
+
+
 def plan(
     x0: np.ndarray,
     problem: Problem,
-    value: FunctionTrain | ValuePolicy,
+    value: ValuePolicy | TransformedValue,
     *,
     dt: float = 0.05,
     t_max: float = 40.0,
@@ -138,9 +161,15 @@ def plan(
     A greedy plan that does not land (:func:`~autorot.planning.repair.lands`: safe by eqs 21/28 and inside the
     box throughout) is repaired by the rollout algorithm (:mod:`autorot.planning.repair`) unless
     ``repair_with`` is None; ``PlanResult.repair`` says what was done, and ``plan_time_s`` includes it.
+
+    ``value`` is a :class:`ValuePolicy` (``ValueFile.policy(problem)``) or a :class:`TransformedValue`
+    (``ValueFile.values()``; its policy uses ``scheme``); a bare FunctionTrain raises ``TypeError``
+    (:func:`as_policy`). ``plan_time_s`` excludes the one-time compile or load of the policy's kernels, which is
+    ``kernel_load_s`` (reported by the first plan of a policy, 0 after).
     """
     x0 = check_initial_state(x0, problem)
-    policy = value if isinstance(value, ValuePolicy) else ValuePolicy(problem, value, scheme=scheme)
+    policy = as_policy(value, problem, scheme=scheme)
+    load = policy.claim_kernel_load_s()
     t0 = time.perf_counter()
     r = policy.rollout(x0, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
     r, report = repaired(r, policy, problem, repair_with, dt=dt, t_max=t_max)
@@ -150,4 +179,4 @@ def plan(
     predicted = float(policy.value.evaluate(problem.normalize(x0)[None, :])[0])
     return PlanResult(trajectory=traj, landed_safely=safe, cost=trajectory_cost(traj, problem), plan_time_s=elapsed,
                       rotor_speed_nominal=problem.model.vehicle.rotor_speed_nominal, predicted_cost=predicted,
-                      repair=report)  # fmt: skip
+                      repair=report, kernel_load_s=load)  # fmt: skip

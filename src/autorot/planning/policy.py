@@ -14,6 +14,9 @@ kernel (the step-by-step rollout's trajectory bit for bit); ``compiled=False`` k
 
 from __future__ import annotations
 
+import os
+import time
+
 import numpy as np
 
 from ..dp.bellman import ControlSearch, CountingDrift, search_controls, slot_values
@@ -27,7 +30,7 @@ from ..model.integrate import rk4_step
 from ._fast_policy import FLYING, CompiledSLPolicy, compiled_policy_supported
 from .rollout import Rollout, airborne_run, ended_run, rollout, steps_for
 
-__all__ = ["ValuePolicy"]
+__all__ = ["ValuePolicy", "kernels_cached"]
 
 
 class ValuePolicy:
@@ -37,6 +40,12 @@ class ValuePolicy:
     compiled when ``compiled`` and the problem and value allow it (:func:`compiled_policy_supported`; the
     first call then compiles, seconds, cached on disk), else the numpy reference path. ``reader`` is the
     compiled kernel's way of reading the value (:class:`~autorot.planning._fast_policy.CompiledSLPolicy`).
+
+    ``value`` is the value function v: a :class:`~autorot.dp.transform.TransformedValue` (a train read through
+    its transform, as :meth:`autorot.io.ValueFile.values` gives), or a bare :class:`~autorot.ft.FunctionTrain`
+    that holds v itself (identity transform). A train from a file holds the file's transform of v (the
+    packaged one: ``log(1 + v / 100)``): build the policy with :meth:`autorot.io.ValueFile.policy` instead.
+    :attr:`kernel_load_s` is the wall time this constructor spent compiling or loading the kernels (s).
     """
 
     def __init__(
@@ -50,6 +59,7 @@ class ValuePolicy:
         compiled: bool = True,
         reader: str = "auto",
     ) -> None:
+        t_load = time.perf_counter()
         if value.grid.ndim != 6:
             raise ValueError(f"the value function has {value.grid.ndim} dimensions, the problem 6")
         self.problem, self.value, self.search, self.max_dt = problem, value, search, max_dt
@@ -67,6 +77,16 @@ class ValuePolicy:
             0.5 * (np.asarray(problem.control_lower) + np.asarray(problem.control_upper))
         )
         rk4_step(centre, u_mid, 0.05, problem.model)
+        self.kernel_load_s = time.perf_counter() - t_load
+        self._load_claimed = False
+
+    def claim_kernel_load_s(self) -> float:
+        """:attr:`kernel_load_s` the first time it is asked for, 0 after: the one-time cost a first plan reports
+        beside its own time (``PlanResult.kernel_load_s``)."""
+        if self._load_claimed:
+            return 0.0
+        self._load_claimed = True
+        return self.kernel_load_s
 
     def _geometry(self, xn: np.ndarray) -> tuple[NodeGeometry, np.ndarray]:
         n, d = xn.shape
@@ -123,3 +143,17 @@ class ValuePolicy:
         if end == FLYING:
             return airborne_run(xs, us, dt, t_max)
         return ended_run(xs, us, dt, self.problem.model, box)
+
+
+def kernels_cached() -> bool | None:
+    """Whether numba's disk cache holds the planner's compiled kernels (True: loading takes ~1 s; False: the
+    next :class:`ValuePolicy` compiles them, ~20 s once); None when numba does not say (another cache layout)."""
+    from ..model import longitudinal
+    from . import _fast_policy
+
+    kernels = (_fast_policy._greedy_batch, _fast_policy._greedy_batch_parallel, _fast_policy._greedy_rollout,
+               longitudinal._rk4_batch)  # fmt: skip
+    try:
+        return all(os.path.isfile(k._cache._cache_file._index_path) for k in kernels)  # numba's FunctionCache
+    except AttributeError:
+        return None
