@@ -5,8 +5,11 @@ sweep and its fixed-policy sweeps), FT-DP on a uniform grid. Peak resident memor
 imports and kernel loading, divided by the nodes (exact) or by the largest cross batch (FT), gives the per-node
 bytes; the history's wall times give the node rates. Prints one JSON object.
 
+The exact solver's node table (built at once, its transient peak the per-node bytes of a big grid) is measured
+by tracemalloc at the sizes of ``--table``.
+
     python benchmarks/solve_budget.py                 # exact at landing N = 7, 8; FT at N = 8, 16, rank 10
-    python benchmarks/solve_budget.py --exact 8 10 --ft 8 24
+    python benchmarks/solve_budget.py --exact 8 10 --ft 8 12 --table 10 13
 """
 
 from __future__ import annotations
@@ -43,6 +46,31 @@ print(json.dumps({"solver": solver, "n": n, "r": r, "nodes": grid.size, "shape":
 """
 
 
+TABLE = r"""
+import json, sys, tracemalloc
+import numpy as np
+from autorot.dp import Problem
+from autorot.dp.bellman import ControlSearch
+from autorot.dp.fullgrid import _sl_grid
+from autorot.io import EXACT_SPEC, problem_grid
+p, n = Problem(), int(sys.argv[1])
+g = problem_grid(p, n, EXACT_SPEC.z_power, "landing")
+tracemalloc.start()
+sg = _sl_grid(p, g, EXACT_SPEC.semi_lagrangian(), ControlSearch(), EXACT_SPEC.value_transform(), 4096)
+setup_peak = tracemalloc.get_traced_memory()[1]
+w = sg.store(p.initial_value(sg.points))
+controls, new = np.full((g.size, 2), np.nan), np.empty_like(w)
+resident = tracemalloc.get_traced_memory()[0]
+print(json.dumps({"n": n, "nodes": g.size, "setup_peak_bytes_per_node": setup_peak / g.size,
+                  "resident_bytes_per_node": resident / g.size}))
+"""
+
+
+def run_table(n: int) -> dict:
+    out = subprocess.run([sys.executable, "-c", TABLE, str(n)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def run(solver: str, n: int, r: int) -> dict:
     out = subprocess.run([sys.executable, "-c", CHILD, solver, str(n), str(r)], capture_output=True, text=True,
                          check=True)
@@ -54,12 +82,16 @@ def main() -> None:
     ap.add_argument("--exact", type=int, nargs=2, default=(7, 8), metavar="N", help="two landing-grid sizes")
     ap.add_argument("--ft", type=int, nargs=2, default=(8, 16), metavar="N", help="two uniform FT grid sizes")
     ap.add_argument("--rank", type=int, default=10, help="FT rank cap (default 10)")
+    ap.add_argument("--table", type=int, nargs="+", default=(10, 13), metavar="N",
+                    help="landing-grid sizes of the node-table measurement (default 10 13)")
     args = ap.parse_args()
+    tables = [run_table(n) for n in args.table]
     ex = [run("exact", n, 120) for n in args.exact]
     ft = [run("ft", n, args.rank) for n in args.ft]
     a, b = ex
     per_node = (b["peak_growth_bytes"] - a["peak_growth_bytes"]) / (b["nodes"] - a["nodes"])
     out = {
+        "exact_node_tables": tables,
         "exact_runs": ex,
         "ft_runs": ft,
         "exact_bytes_per_node_slope": per_node,

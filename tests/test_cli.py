@@ -132,8 +132,8 @@ def test_compare_json_keys_and_fig5(capsys, tmp_path, tiny_value_file):
     png = tmp_path / "fig5.png"
     code, out, err = run(capsys, "compare", "--case", "1", "--value", str(tiny_value_file), "--intervals", "10",
                          "--json", "--plot", str(png))  # fmt: skip
-    assert code == 0, err
     r = json.loads(out)
+    assert code == (0 if r["ftdp"]["landed_safely"] else 3), err  # the exit status is the plan's verdict
     assert {"ftdp", "direct", "speedup"} <= set(r)
     assert {"initial_state", "touchdown", "landed_safely", "min_rotor_pct", "cost", "plan_time_s",
             "trajectory_points"} <= set(r["ftdp"])  # fmt: skip
@@ -152,7 +152,7 @@ def test_compare_json_keys_and_fig5(capsys, tmp_path, tiny_value_file):
         (["--state", "-40,15,22,-3,0,235"], "initial vz = 22 m/s: must be in [0, 19] m/s"),
         (["--state", "-200,15,2,-3,0,235"], "z = -200 m is outside the value function's box [-120, 0] m"),
         (["--state", "-40,15,2"], "need 6 comma-separated values"),
-        (["--case", "1", "--intervals", "2"], "--intervals 2: must be >= 4"),
+        (["--case", "1", "--intervals", "2"], "argument --intervals: 2 is out of range"),
         (["--case", "1", "--solver", "knitro"], "invalid choice: 'knitro'"),
     ],
 )
@@ -178,17 +178,17 @@ def test_compare_missing_snopt_is_one_line(capsys):
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["sweep", "--runs", "0"], "runs = 0"),
-        (["sweep", "--runs", "2", "--workers", "-1"], "--workers -1"),
+        (["sweep", "--runs", "0"], "argument --runs: 0 is out of range: the number of runs, an integer in [1, "),
+        (["sweep", "--runs", "2", "--workers", "-1"], "argument --workers: -1 is out of range"),
         (["sweep", "--runs", "2", "--planner", "magic"], "invalid choice: 'magic'"),
-        (["sweep", "--runs", "2", "--feedback", "--planner", "scheduled"], "--feedback flies the FT-DP value"),
+        (["sweep", "--runs", "2", "--feedback", "--planner", "scheduled"], "--feedback flies the value function itself"),
         (["sweep", "--runs", "2", "--rotor-floor", "120"], "--rotor-floor 120: must be in (0, 100]"),
         (["hv", "--delay", "-1"], "delay = -1.0 s"),
         (["hv", "--speeds", "70"], "speed 70 m/s"),
         (["hv", "--speeds", "5,x"], "'x' is not a number"),
         (["hv", "--heights", "50,10"], "increasing"),
-        (["hv", "--method", "direct", "--workers", "0"], "0 must be >= 1"),
-        (["hv", "--method", "direct", "--repair"], "--repair is the FT-DP planner's"),
+        (["hv", "--method", "direct", "--workers", "0"], "argument --workers: 0 is out of range"),
+        (["hv", "--method", "direct", "--repair"], "--repair is for --method ftdp"),
     ],
 )
 def test_sweep_and_hv_bad_input_is_one_line(capsys, argv, needle):
@@ -283,7 +283,7 @@ def test_track_feedback_lands_case_6a_json_and_plot(capsys, tmp_path):
     assert r["landed_safely"] is True and r["feedback"]["policy_calls"] > 100
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     code, out, err = run(capsys, "track", "--case", "6a", "--feedback", "--rotor-floor", "70")
-    assert code == 0, err
+    assert code == 3, err  # computed, but not a safe landing
     assert out.startswith("NOT a safe landing") and "(floor 70 %)" in out  # the rotor ends near 64 %
 
 

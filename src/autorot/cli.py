@@ -295,7 +295,8 @@ def _levels(text: str) -> tuple[int, ...]:
             raise argparse.ArgumentTypeError(f"{n} is out of range: nodes per dimension, an integer in "
                                              f"[3, {MAX_LEVEL_NODES}]")  # fmt: skip
     if list(levels) != sorted(levels):
-        raise argparse.ArgumentTypeError(f"{text}: levels must increase (one-way multigrid, coarse to fine)")
+        raise argparse.ArgumentTypeError(f"{','.join(map(str, levels))}: levels must increase (one-way multigrid, "
+                                         "coarse to fine)")  # fmt: skip
     return levels
 
 

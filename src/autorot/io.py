@@ -298,8 +298,8 @@ def load_value(path: str | os.PathLike, problem: Problem | None = None) -> Value
     if not path.is_file():
         raise FileNotFoundError(f"value file {path} does not exist")
     if not zipfile.is_zipfile(path):
-        raise ValueFileError(f"value file {path} is not an autorot value file (.npz, from `autorot solve`): not an "
-                             f"npz archive")  # fmt: skip
+        raise ValueFileError(f"value file {path} is corrupt or truncated, or not a value file: not an npz archive "
+                             "(`autorot solve` writes them)")  # fmt: skip
     try:
         with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:  # our handle: closed on any error
             arrays = {k: z[k] for k in z.files}

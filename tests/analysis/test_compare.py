@@ -17,6 +17,7 @@ from autorot.analysis.compare import Comparison, check_state, compare, speed_rat
 from autorot.baselines.direct import DirectOptions, DirectSolver  # noqa: E402
 from autorot.dp import Problem  # noqa: E402
 from autorot.dp.ftsolve import FTSettings, solve_ft  # noqa: E402
+from autorot.planning.policy import ValuePolicy  # noqa: E402
 from autorot.ft import Grid  # noqa: E402
 from autorot.planning.cases import case_state  # noqa: E402
 from autorot.planning.planner import trajectory_cost  # noqa: E402
@@ -29,7 +30,8 @@ TOUCHDOWN_KEYS = {"t_s", "vx_mps", "vz_mps", "theta_deg", "q_degps", "rotor_pct"
 @pytest.fixture(scope="module")
 def value():
     grid = Grid(nodes=[np.linspace(lo, hi, 5) for lo, hi in zip(PROBLEM.lower, PROBLEM.upper, strict=True)])
-    return solve_ft(PROBLEM, grid, max_iterations=3, settings=FTSettings(r_max=3, cross_sweeps=1)).value
+    train = solve_ft(PROBLEM, grid, max_iterations=3, settings=FTSettings(r_max=3, cross_sweeps=1)).value
+    return ValuePolicy(PROBLEM, train)  # a train of v itself; plan() refuses a bare train (it may be a transform)
 
 
 @pytest.fixture(scope="module")

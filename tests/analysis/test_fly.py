@@ -15,6 +15,7 @@ import pytest
 from autorot.analysis.fly import REFERENCES, FlyError, plan_and_track, plan_reference
 from autorot.dp import Problem
 from autorot.dp.ftsolve import FTSettings, solve_ft
+from autorot.planning.policy import ValuePolicy
 from autorot.ft import Grid
 from autorot.planning.cases import case_state
 from autorot.planning.planner import plan
@@ -29,7 +30,8 @@ TOUCHDOWN_KEYS = {"vxb_mps", "vyb_mps", "vz_mps", "phi_deg", "theta_deg", "rotor
 @pytest.fixture(scope="module")
 def value():
     grid = Grid(nodes=[np.linspace(lo, hi, 5) for lo, hi in zip(PROBLEM.lower, PROBLEM.upper, strict=True)])
-    return solve_ft(PROBLEM, grid, max_iterations=3, settings=FTSettings(r_max=3, cross_sweeps=1)).value
+    train = solve_ft(PROBLEM, grid, max_iterations=3, settings=FTSettings(r_max=3, cross_sweeps=1)).value
+    return ValuePolicy(PROBLEM, train)  # a train of v itself; plan() refuses a bare train (it may be a transform)
 
 
 def test_the_default_reference_is_the_papers_pipeline():

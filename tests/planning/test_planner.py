@@ -35,7 +35,7 @@ def test_policy_at_a_grid_node_is_the_bellman_greedy_control(value, rng):
 
 
 def test_plan_verdict_cost_and_keys(value):
-    res = plan(case_state("1", PROBLEM.model.vehicle), PROBLEM, value)
+    res = plan(case_state("1", PROBLEM.model.vehicle), PROBLEM, ValuePolicy(PROBLEM, value))
     d = res.to_dict()
     assert set(d) >= {"initial_state", "touchdown", "landed_safely", "min_rotor_pct", "cost", "plan_time_s",
                       "trajectory_points"}  # fmt: skip
@@ -68,8 +68,8 @@ def test_plan_cli(capsys, tmp_path, value):
     code = main(["plan", "--state", "-40,15,2,-3,0,235", "--value", str(vf), "--json", "--csv", str(csv),
                  "--plot", str(png)])  # fmt: skip
     out, err = capsys.readouterr()
-    assert code == 0, err
     r = json.loads(out)
+    assert code == (0 if r["landed_safely"] else 3), err  # 3: computed, but not a safe landing
     assert r["initial_state"]["z_m"] == -40.0 and r["initial_state"]["rotor_rpm"] == pytest.approx(235.0)
     assert csv.read_text().splitlines()[1].startswith("t_s,") and png.stat().st_size > 1000
     code = main(["plan", "--state", "-200,0,0,0,0,235", "--value", str(vf)])

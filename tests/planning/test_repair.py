@@ -133,12 +133,12 @@ def test_plan_cli_reports_the_repair_and_can_do_without(capsys):
     assert main(["plan", "--case", "4", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["landed_safely"] and r["repair"]["greedy_reason"] == "left_box" and r["repair"]["branch_t_s"] > 0
-    assert main(["plan", "--case", "4", "--no-repair", "--json"]) == 0
+    assert main(["plan", "--case", "4", "--no-repair", "--json"]) == 3  # computed, not a safe landing
     r = json.loads(capsys.readouterr().out)
     assert not r["landed_safely"] and r["repair"] is None and r["termination"] == "left_box"
     assert main(["plan", "--case", "4"]) == 0
     out = capsys.readouterr().out
-    assert "the greedy plan did not land (left the state box in OMEGA" in out and "repaired from t = " in out
+    assert "the greedy plan did not land (left the state box in rotor speed" in out and "repaired from t = " in out
 
 
 # ------------------------------------------------------------------------------------------- near-miss search

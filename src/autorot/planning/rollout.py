@@ -143,6 +143,10 @@ def steps_for(dt: float, t_max: float) -> int:
     return int(np.ceil(t_max / dt))
 
 
+_EDGE_UNITS = (("z", "m", 1.0), ("v_x", "m/s", 1.0), ("v_z", "m/s", 1.0), ("theta", "deg", 180 / np.pi),
+               ("q", "deg/s", 180 / np.pi), ("rotor speed", "rpm", 30 / np.pi))  # by State index
+
+
 def ended_run(xs: np.ndarray, us: np.ndarray, dt: float, params: ModelParams,
               box: tuple[np.ndarray, np.ndarray] | None) -> Rollout:  # fmt: skip
     """The run of states ``xs`` (i + 2, 6) and controls ``us`` (i + 1, 2) whose last step reached the ground
@@ -157,7 +161,8 @@ def ended_run(xs: np.ndarray, us: np.ndarray, dt: float, params: ModelParams,
                        termination=Termination.TOUCHDOWN, message=f"touchdown at t = {t[-1]:.3f} s")  # fmt: skip
     assert box is not None, "a run that did not reach the ground ends at the time limit or outside the box"
     bad = int(np.argmax((x_next < box[0]) | (x_next > box[1])))
-    message = f"left the state box in {State(bad).name} = {x_next[bad]:.4g} at t = {t[-1]:.2f} s"
+    name, unit, scale = _EDGE_UNITS[bad]  # the command line's units (rpm, deg), not SI's rad/s
+    message = f"left the state box in {name} = {x_next[bad] * scale:.4g} {unit} at t = {t[-1]:.2f} s"
     return Rollout(t=t, x=xs.copy(), u=us.copy(), termination=Termination.LEFT_BOX, message=message)
 
 
