@@ -39,7 +39,8 @@ peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 grid = spec.level_grid(p, n)
 b = [h for h in vf.history if h.kind == "bellman"]
 pol = [h for h in vf.history if h.kind == "policy"]
-print(json.dumps({"solver": solver, "n": n, "r": r, "nodes": grid.size, "shape": grid.shape, "peak_growth_bytes": peak - base,
+print(json.dumps({"solver": solver, "n": n, "r": r, "nodes": grid.size, "shape": grid.shape,
+                  "peak_growth_bytes": peak - base,
                   "bellman_nodes": sum(h.bellman_nodes for h in b), "bellman_s": sum(h.wall_time_s for h in b),
                   "bellman_iterations": len(b),
                   "policy_nodes": sum(h.node_evaluations for h in pol), "policy_s": sum(h.wall_time_s for h in pol)}))

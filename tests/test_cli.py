@@ -181,7 +181,7 @@ def test_compare_missing_snopt_is_one_line(capsys):
         (["sweep", "--runs", "0"], "argument --runs: 0 is out of range: the number of runs, an integer in [1, "),
         (["sweep", "--runs", "2", "--workers", "-1"], "argument --workers: -1 is out of range"),
         (["sweep", "--runs", "2", "--planner", "magic"], "invalid choice: 'magic'"),
-        (["sweep", "--runs", "2", "--feedback", "--planner", "scheduled"], "--feedback flies the value function itself"),
+        (["sweep", "--runs", "2", "--feedback", "--planner", "scheduled"], "--feedback flies the value function"),
         (["sweep", "--runs", "2", "--rotor-floor", "120"], "--rotor-floor 120: must be in (0, 100]"),
         (["hv", "--delay", "-1"], "delay = -1.0 s"),
         (["hv", "--speeds", "70"], "speed 70 m/s"),

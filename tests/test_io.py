@@ -145,9 +145,10 @@ def test_default_value_prefers_the_cache_then_a_fitting_packaged_file(solved, tm
                         spec=SolveSpec(levels=(4,), r_max=2, iterations_per_level=1))  # fmt: skip
     assert got.problem_digest == other.digest
     assert "does not fit this problem" in messages[0] and "solving it once" in messages[1]
+    assert messages[2].startswith("autorot: FT-DP on 4,096 nodes (4x4x4x4x4x4): ~")  # the estimate, before it
     assert (tmp_path / "cache" / "autorot" / f"value-{other.digest[:16]}.npz").is_file()
     again = default_value(other, progress=messages.append, packaged=path)  # now from the cache, silently
-    assert again.problem_digest == other.digest and len(messages) == 3
+    assert again.problem_digest == other.digest and len(messages) == 4
 
 
 def test_value_file_gives_the_policy_of_its_scheme(solved):

@@ -95,7 +95,8 @@ def _int_in(lo: int, hi: int, what: str) -> Callable[[str], int]:
     return parse
 
 
-def _float_in(lo: float, hi: float, unit: str, *, open_lo: bool = False, open_hi: bool = False) -> Callable[[str], float]:
+def _float_in(lo: float, hi: float, unit: str, *, open_lo: bool = False,
+              open_hi: bool = False) -> Callable[[str], float]:  # fmt: skip
     """An argparse type: a finite number in [lo, hi] in ``unit`` (``open_lo``, ``open_hi``: the end excluded)."""
     unit = f" {unit}" if unit else ""
 
@@ -952,7 +953,8 @@ def _add_hv(sub) -> None:
                    "to the box's top)")  # fmt: skip
     p.add_argument("--tol", type=_finite_float, default=0.5, help="bisection tolerance in height, m (default 0.5)")
     p.add_argument("--method", choices=("ftdp", "direct"), default="ftdp", help="who plans each landing: the value "
-                   "function's planner (ftdp, the default: milliseconds a point) or the direct method (IPOPT, several guesses, seconds a "
+                   "function's planner (ftdp, the default: milliseconds a point) or the direct method (IPOPT, several "
+                   "guesses, seconds a "
                    "point; needs the [direct] extra)")  # fmt: skip
     p.add_argument("--workers", type=_int_in(1, 1024, "solver processes"), default=1,
                    help="--method direct: solver processes, 1-1024 (default 1)")

@@ -124,7 +124,8 @@ class SolveSpec:
         if isinstance(self.iterations_per_level, bool) or not (isinstance(self.iterations_per_level, int)
                                                                and self.iterations_per_level >= 1):  # fmt: skip
             raise ValueError(f"iterations = {self.iterations_per_level}: must be an integer >= 1 (per level)")
-        if isinstance(self.policy_sweeps, bool) or not (isinstance(self.policy_sweeps, int) and self.policy_sweeps >= 0):
+        if isinstance(self.policy_sweeps, bool) or not (isinstance(self.policy_sweeps, int)
+                                                        and self.policy_sweeps >= 0):  # fmt: skip
             raise ValueError(f"policy sweeps = {self.policy_sweeps}: must be an integer >= 0")
         if self.method not in ("value_iteration", "policy_iteration"):
             raise ValueError(f"method = {self.method!r}: expected 'value_iteration' or 'policy_iteration'")

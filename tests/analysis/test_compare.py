@@ -17,10 +17,10 @@ from autorot.analysis.compare import Comparison, check_state, compare, speed_rat
 from autorot.baselines.direct import DirectOptions, DirectSolver  # noqa: E402
 from autorot.dp import Problem  # noqa: E402
 from autorot.dp.ftsolve import FTSettings, solve_ft  # noqa: E402
-from autorot.planning.policy import ValuePolicy  # noqa: E402
 from autorot.ft import Grid  # noqa: E402
 from autorot.planning.cases import case_state  # noqa: E402
 from autorot.planning.planner import trajectory_cost  # noqa: E402
+from autorot.planning.policy import ValuePolicy  # noqa: E402
 
 PROBLEM = Problem()
 CASE_1 = case_state("1", PROBLEM.model.vehicle)

@@ -15,10 +15,10 @@ import pytest
 from autorot.analysis.fly import REFERENCES, FlyError, plan_and_track, plan_reference
 from autorot.dp import Problem
 from autorot.dp.ftsolve import FTSettings, solve_ft
-from autorot.planning.policy import ValuePolicy
 from autorot.ft import Grid
 from autorot.planning.cases import case_state
 from autorot.planning.planner import plan
+from autorot.planning.policy import ValuePolicy
 from autorot.tracking.tracker import SafeLandingLimits
 
 PROBLEM = Problem()

@@ -100,7 +100,7 @@ def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():
             assert res.landed_safely, (name, res.touchdown(), res.trajectory.message)
             assert td[2] <= 2.0 and abs(td[1]) <= 3.0 and abs(np.degrees(td[3])) <= 12.0
         # the others fail honestly: a touchdown, or the rotor-speed floor (never another face of the box)
-        assert res.landed_safely or res.touchdown() is not None or "OMEGA" in res.trajectory.message, name
+        assert res.landed_safely or res.touchdown() is not None or "rotor speed" in res.trajectory.message, name
 
 
 @pytest.mark.xfail(strict=True, reason="the packaged (exact, landing-grid) value is pessimistic: at case 1 it predicts "
