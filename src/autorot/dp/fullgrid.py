@@ -49,6 +49,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._engine import DEFAULT_ENGINE_CACHE_BYTES, CompiledSLGrid, engine_supported
 from .bellman import DEFAULT_CHUNK, ControlSearch, policy_arrays, search_controls, slot_values
 from .grid import GridLike, TensorGrid
 from .mca import DEFAULT_MAX_DT, NodeGeometry, node_geometry
@@ -767,6 +768,9 @@ def solve_sl_policy_iteration(
     callback: Callable[[IterationRecord], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
     on_iterate: Callable[[FloatArray], None] | None = None,
+    engine: Literal["auto", "compiled", "numpy"] = "auto",
+    cache_bytes: int = DEFAULT_ENGINE_CACHE_BYTES,
+    frac_dtype: type = np.float64,
 ) -> Result:
     """Modified policy iteration of the semi-Lagrangian scheme on every node of the grid (FT-DP's operators).
 
@@ -809,16 +813,26 @@ def solve_sl_policy_iteration(
     on_iterate : callable, optional
         ``on_iterate(w)`` with the flat stored array after each outer iteration (a Bellman sweep and its
         fixed-policy sweeps) and at the end: the place for a checkpoint.
+    engine : {"auto", "compiled", "numpy"}
+        "compiled": :class:`autorot.dp._engine.CompiledSLGrid` (the steps of the coarse candidates, of each
+        node's last zoom windows and of the frozen policy computed once and kept, the nodes on numba's threads;
+        the fixed-policy sweeps make no drift evaluations); "numpy": the operators of :mod:`autorot.dp.semilag`
+        in blocks of ``chunk`` nodes (the reference); "auto": compiled where
+        :func:`~autorot.dp._engine.engine_supported`, else numpy.
+    cache_bytes, frac_dtype
+        The compiled engine's budget for kept steps and the dtype of their cell fractions (float32 halves them).
 
     Returns
     -------
     Result
-        ``controls`` are the greedy controls of the last Bellman sweep; ``memory.drift_cache_bytes`` is 0 (the
-        scheme's drifts are not cached).
+        ``controls`` are the greedy controls of the last Bellman sweep; ``memory.drift_cache_bytes`` holds the
+        compiled engine's kept steps (0 for numpy, which keeps none).
     """
     _check_common(tol, max_iterations, scheme.dt)
     if policy_sweeps < 0:
         raise ValueError(f"policy_sweeps = {policy_sweeps}: must be >= 0")
+    if engine not in ("auto", "compiled", "numpy"):
+        raise ValueError(f"engine = {engine!r}: expected 'auto', 'compiled' or 'numpy'")
     t_start = time.perf_counter()
     sg = _sl_grid(problem, grid, scheme, search, transform, chunk)
     n, m = sg.points.shape[0], np.asarray(problem.control_lower).size
@@ -829,17 +843,34 @@ def solve_sl_policy_iteration(
     controls = np.full((n, m), np.nan)
     record = _Recorder(int(np.count_nonzero(~np.asarray(problem.absorbing(sg.points), dtype=bool))), callback)
     history = record.history
+    compiled = engine == "compiled" or (engine == "auto" and engine_supported(problem, sg.grid, search))
+    eng = None
+    if compiled:
+        eng = CompiledSLGrid(problem, sg.grid, scheme, search, transform, cache_bytes=cache_bytes,
+                             frac_dtype=frac_dtype)  # fmt: skip
 
-    def bellman(w: FloatArray) -> tuple[FloatArray, int, object]:
-        new, ev = _sl_bellman_sweep(sg, w, controls, incumbent, progress)
-        return new, ev, controls
+        def bellman(w: FloatArray) -> tuple[FloatArray, int, object]:
+            new, greedy, ev = eng.bellman(w, incumbent, progress)
+            controls[:] = greedy
+            return new, ev, controls
 
-    w, status = _modified_policy_iteration(w, bellman, lambda w, pol: _sl_policy_sweep(sg, w, pol), record, tol,
-                                           max_iterations, policy_sweeps, on_iterate)  # fmt: skip
+        def policy(w: FloatArray, _pol: object) -> tuple[FloatArray, int]:
+            return eng.policy(w), 0
+    else:
+
+        def bellman(w: FloatArray) -> tuple[FloatArray, int, object]:
+            new, ev = _sl_bellman_sweep(sg, w, controls, incumbent, progress)
+            return new, ev, controls
+
+        def policy(w: FloatArray, pol: object) -> tuple[FloatArray, int]:
+            return _sl_policy_sweep(sg, w, pol)
+
+    w, status = _modified_policy_iteration(w, bellman, policy, record, tol, max_iterations, policy_sweeps,
+                                           on_iterate)  # fmt: skip
     values = w if transform is None else transform.inverse(w)
     memory = MemoryUse(values_bytes=w.nbytes + controls.nbytes + (0 if transform is None else values.nbytes),
-                       geometry_bytes=sg.points.nbytes, drift_cache_bytes=0, policy_bytes=0,
-                       cached_levels=())  # fmt: skip
+                       geometry_bytes=sg.points.nbytes, drift_cache_bytes=0 if eng is None else eng.nbytes,
+                       policy_bytes=0, cached_levels=() if eng is None else eng.kept_levels)  # fmt: skip
     method: Literal["value_iteration", "policy_iteration"] = "policy_iteration" if policy_sweeps else "value_iteration"
     return Result(status=status, method=method, values=values.reshape(sg.grid.shape),
                   controls=controls.reshape(*sg.grid.shape, m), history=tuple(history), grid=grid, tol=tol,

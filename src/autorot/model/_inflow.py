@@ -13,7 +13,11 @@ from .rotor import (
     blended_inflow_ratio,
     momentum_residual,
     momentum_weight,
+    momentum_weight_slope,
     thrust_balance_residual,
+    thrust_coefficient,
+    vrs_inflow_ratio,
+    vrs_inflow_slopes,
     vrs_metric,
 )
 
@@ -21,6 +25,7 @@ MAX_ITERATIONS = 100  # both solves stop far earlier; reaching this flags non-co
 MOMENTUM_TOL = 1e-14  # relative step at which the momentum Newton iteration stops
 TAU_TOL = 1e-12  # m/s, bracket width at which the thrust-balance iteration stops
 TAU_FLOOR = 1e-9  # m/s: |nu_h| below this is zero thrust (no induced velocity)
+NEWTON_TOL = 1e-13  # relative Newton step at which the thrust-balance Newton iteration stops
 
 
 @numba.njit(cache=True)
@@ -109,28 +114,126 @@ def _balance(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start=-1.0):
 
 
 @numba.njit(cache=True)
+def _momentum_root_slopes(f, vc, vx):
+    """(d f/d vc, d f/d vx) of a momentum root f of h(f) = f sqrt(vx^2 + (vc + f)^2) - 1 (implicit function)."""
+    s = np.sqrt(vx * vx + (vc + f) ** 2)
+    if s <= 0.0:
+        return 0.0, 0.0
+    h_f = s + f * (vc + f) / s
+    if h_f == 0.0:
+        return 0.0, 0.0
+    return -(f * (vc + f) / s) / h_f, -(f * vx / s) / h_f
+
+
+@numba.njit(cache=True)
+def _balance_slope(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start):
+    """:func:`_balance` at tau != 0 with its derivative: (residual, d residual / d tau, f_I, f_momentum).
+
+    The chain rule through vc = -w/tau, vx = |u|/|tau|: the VRS fit and the blend weight differentiated in
+    closed form, the momentum root by the implicit function theorem, C_T through lam (C_T is linear in lam).
+    """
+    au, at = abs(u), abs(tau)
+    vc, vx = -w / tau, au / at
+    dvc, dvx = w / (tau * tau), -au / (tau * at)  # d vc / d tau, d vx / d tau
+    bw = p[Param.BLEND_WIDTH]
+    metric = vrs_metric(vc, vx)
+    s = momentum_weight(metric, bw)
+    f_vrs = vrs_inflow_ratio(vc, vx)
+    gv_c, gv_x = vrs_inflow_slopes(vc, vx)
+    dfi = (1.0 - s) * (gv_c * dvc + gv_x * dvx)
+    f_mom = -1.0
+    if s > 0.0:
+        f_mom, _ = momentum_inflow_ratio_from(vc, vx, f_start)
+        gm_c, gm_x = _momentum_root_slopes(f_mom, vc, vx)
+        ds = momentum_weight_slope(metric, bw) * (4.0 * (2.0 * vc + 3.0) * dvc + 2.0 * vx * dvx)
+        dfi += s * (gm_c * dvc + gm_x * dvx) + ds * (f_mom - f_vrs)
+    f_i = blended_inflow_ratio(f_mom, vc, vx, bw)
+    r = thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    mu = u / omega_r
+    dct_dlam = thrust_coefficient(theta0, theta1s, mu, 1.0, p) - thrust_coefficient(theta0, theta1s, mu, 0.0, p)
+    dlam = kappa_fg * (f_i + tau * dfi) / omega_r
+    return r, 4.0 * at / (omega_r * omega_r) - dct_dlam * dlam, f_i, f_mom
+
+
+@numba.njit(cache=True)
+def _bracket(u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """The bracket of the thrust-balance root: (status, a, ra, b, rb, d residual/d tau at b, f_I at b,
+    f_momentum at b).
+
+    The root has the sign opposite to the residual at tau = 0 (zero induced velocity). Starting from the
+    thrust with no induced velocity, tau_1 = sqrt((Omega R)^2 |C_T(lam = -w/Omega R)|/2), the far end is
+    doubled until the residual changes sign (more thrust brings more induced velocity and less blade-element
+    thrust, so one step usually suffices). status: 0 a bracket, 1 the root is tau = 0, 2 no sign change found.
+    """
+    r0, _, _ = _balance(0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    if r0 == 0.0:
+        return 1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0
+    direction = -1.0 if r0 > 0.0 else 1.0
+    b = direction * max(omega_r * np.sqrt(0.5 * abs(r0)), 1e-3)  # |b| >= 1e-3 > TAU_FLOOR: a slope exists
+    rb, drb, fb_i, f_mom = _balance_slope(b, u, w, theta0, theta1s, omega_r, kappa_fg, p, -1.0)
+    a, ra = 0.0, r0
+    grow = 0
+    while ra * rb > 0.0 and grow < 30:
+        a, ra = b, rb
+        b = 2.0 * b
+        rb, drb, fb_i, f_mom = _balance_slope(b, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_mom)
+        grow += 1
+    return (2 if ra * rb > 0.0 else 0), a, ra, b, rb, drb, fb_i, f_mom
+
+
+@numba.njit(cache=True)
 def solve_hover_inflow(u, w, theta0, theta1s, omega_r, kappa_fg, p):
     """Solve the coupled thrust/inflow balance for tau = signed nu_h (m/s).
+
+    The bracket of :func:`solve_hover_inflow_bracketed` (:func:`_bracket`), then safeguarded Newton with the
+    analytic derivative (:func:`_balance_slope`) from its regula-falsi point: each iterate narrows the bracket,
+    a step leaving it is replaced by bisection; it stops when the Newton step is <= NEWTON_TOL (1 + |tau|) or
+    the bracket is narrower than TAU_TOL. Where the bracket holds one root this is the bracketed solve's root
+    (to its tolerance, ~1e-12 m/s) in ~half its residual evaluations. Returns (tau, f_I, iterations).
+    """
+    status, a, ra, b, rb, drb, f_i, f_mom = _bracket(u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    if status == 1:
+        return 0.0, 0.0, 0
+    if status == 2:
+        return np.nan, np.nan, MAX_ITERATIONS + 1
+    tau = b - rb / drb if drb != 0.0 else np.nan  # the first Newton step, from the far end
+    if not (min(a, b) < tau < max(a, b)):
+        tau = (a * rb - b * ra) / (rb - ra)
+    for it in range(MAX_ITERATIONS):
+        if abs(tau) < TAU_FLOOR:  # at zero thrust _balance_slope has no derivative: finish on the bracket
+            break
+        r, dr, f_i, f_mom = _balance_slope(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_mom)
+        if r == 0.0:
+            return tau, f_i, it + 1
+        if r * ra > 0.0:
+            a, ra = tau, r
+        else:
+            b, rb = tau, r
+        step = r / dr if dr != 0.0 else np.nan
+        if abs(step) <= NEWTON_TOL * (1.0 + abs(tau)) or abs(b - a) <= TAU_TOL * (1.0 + abs(tau)):
+            return tau, f_i, it + 1
+        new = tau - step
+        if not (min(a, b) < new < max(a, b)):
+            new = 0.5 * (a + b)
+        tau = new
+    return solve_hover_inflow_bracketed(u, w, theta0, theta1s, omega_r, kappa_fg, p)
+
+
+@numba.njit(cache=True)
+def solve_hover_inflow_bracketed(u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """Solve the coupled thrust/inflow balance for tau = signed nu_h (m/s) by a bracket and regula falsi.
+
+    The reference solve (and :func:`solve_hover_inflow`'s fallback): residuals only, no derivative.
 
     Bracket: the root has the sign opposite to the residual at tau = 0 (zero induced velocity). Starting from
     the thrust with no induced velocity, tau_1 = sqrt((Omega R)^2 |C_T(lam = -w/Omega R)|/2), the bracket is
     doubled until the residual changes sign (more thrust brings more induced velocity and less blade-element
     thrust, so one step usually suffices); then Illinois regula falsi. Returns (tau, f_I, iterations).
     """
-    r0, _, _ = _balance(0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-    if r0 == 0.0:
+    status, a, ra, b, rb, _, _, f_mom = _bracket(u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    if status == 1:
         return 0.0, 0.0, 0
-    direction = -1.0 if r0 > 0.0 else 1.0
-    b = direction * max(omega_r * np.sqrt(0.5 * abs(r0)), 1e-3)
-    rb, fb_i, f_mom = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-    a, ra = 0.0, r0
-    grow = 0
-    while ra * rb > 0.0 and grow < 30:
-        a, ra = b, rb
-        b = 2.0 * b
-        rb, fb_i, f_mom = _balance(b, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_mom)
-        grow += 1
-    if ra * rb > 0.0:
+    if status == 2:
         return np.nan, np.nan, MAX_ITERATIONS + 1
     side = 0
     for it in range(MAX_ITERATIONS):

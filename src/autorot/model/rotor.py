@@ -29,10 +29,12 @@ __all__ = [
     "longitudinal_flapping",
     "momentum_residual",
     "momentum_weight",
+    "momentum_weight_slope",
     "thrust_balance_residual",
     "thrust_coefficient",
     "torque_coefficient",
     "vrs_inflow_ratio",
+    "vrs_inflow_slopes",
     "vrs_metric",
 ]
 
@@ -143,6 +145,12 @@ def vrs_inflow_ratio(vc, vx):
 
 
 @register_jitable
+def vrs_inflow_slopes(vc, vx):
+    """(d f_I/d vc, d f_I/d vx) of :func:`vrs_inflow_ratio`."""
+    return 3.0 * VRS_K3 * vc * vc + VRS_KX * vx * vx + VRS_K1, 2.0 * VRS_KX * vc * vx
+
+
+@register_jitable
 def vrs_metric(vc, vx):
     """Ellipse metric (2 vc + 3)^2 + vx^2: below 1 inside the vortex-ring region (eq 10)."""
     return (2.0 * vc + 3.0) ** 2 + vx * vx
@@ -167,6 +175,17 @@ def momentum_weight(metric, blend_width):
         t = np.minimum(np.maximum((metric - 1.0) / (2.0 * blend_width), 0.0), 1.0)
         return t * t * (3.0 - 2.0 * t)
     return 1.0 * (metric >= 1.0)
+
+
+@register_jitable
+def momentum_weight_slope(metric, blend_width):
+    """d/d metric of :func:`momentum_weight` (0 for the hard switch, which is a step)."""
+    if blend_width > 0.0:
+        t = (metric - 1.0) / (2.0 * blend_width)
+        if t <= 0.0 or t >= 1.0:
+            return 0.0
+        return 6.0 * t * (1.0 - t) / (2.0 * blend_width)
+    return 0.0
 
 
 @register_jitable

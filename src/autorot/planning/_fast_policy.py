@@ -24,6 +24,7 @@ this file only, so the guard below also hashes the modules whose functions it in
 
 from __future__ import annotations
 
+import posixpath
 from pathlib import Path
 
 import numba
@@ -31,26 +32,40 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _jitcache
-from ..dp.bellman import ControlSearch
-from ..dp.mca import exit_faces
-from ..dp.problem import (
-    Problem,
-    exceedance_form,
-    face_penalty_form,
-    safe_landing_form,
-    stage_cost_form,
-    terminal_weight_form,
+from ..dp import _kernels
+from ..dp._kernels import (
+    _BAD_INFLOW,
+    _BAD_ROTOR,
+    _FACE_COST,
+    _FACE_LAYER,
+    _I_COARSE,
+    _I_EXCEEDANCE,
+    _I_FACES,
+    _I_HEUN,
+    _I_STARTS,
+    _I_ZOOMS,
+    _JIT,
+    _LOWER,
+    _ULOWER,
+    _UPPER,
+    _USCALE,
+    _UUPPER,
+    _XSCALE,
+    DENSE_MAX_NODES,
+    _dense_arrays,
+    _dense_value,  # noqa: F401 (the planner's reader, tested through this module)
+    _objective,
+    _parameters,
+    _raise_for,
+    _terminal,
+    _train_arrays,
 )
-from ..dp.semilag import CONTINUE, FACE, GROUND, SemiLagrangian, absorbing_face
+from ..dp.bellman import ControlSearch
+from ..dp.problem import Problem, face_penalty_form
+from ..dp.semilag import SemiLagrangian
 from ..dp.transform import TransformedValue
 from ..ft import FunctionTrain
-from ..model import COMPILED_SOURCES as _MODEL_SOURCES
-from ..model.longitudinal import (
-    control_scale,
-    derivative_into,
-    rk4_into,
-    state_scale,
-)
+from ..model.longitudinal import rk4_into
 
 __all__ = ["COMPILED_SOURCES", "DENSE_MAX_NODES", "DOWN", "FLYING", "OUT", "READERS", "CompiledSLPolicy",
            "compiled_policy_supported"]
@@ -58,42 +73,18 @@ __all__ = ["COMPILED_SOURCES", "DENSE_MAX_NODES", "DOWN", "FLYING", "OUT", "READ
 FloatArray = NDArray[np.float64]
 
 # this module's compiled code inlines these (relative to this package): a change in any of them recompiles it
-COMPILED_SOURCES = (
-    "_fast_policy.py",
-    "../dp/problem.py",
-    "../dp/semilag.py",
-    *(f"../model/{name}" for name in _MODEL_SOURCES),
-)
+COMPILED_SOURCES = ("_fast_policy.py", *(posixpath.normpath(f"../dp/{name}") for name in _kernels.COMPILED_SOURCES))
 _jitcache.refresh(Path(__file__).parent, COMPILED_SOURCES)
-
-# layout of the float parameter vector (problem, scheme, transform): offsets of named blocks
-_LOWER, _UPPER, _ULOWER, _UUPPER, _XSCALE, _USCALE = 0, 6, 12, 14, 16, 22
-_STAGE_W, _TERM_W, _LIMITS, _AIM = 24, 32, 37, 41
-_GLIDE, _GROUND_TOL, _UNSAFE, _FACE_COST, _FACE_LAYER, _BETA, _EXIT_SURCHARGE = 45, 46, 47, 48, 49, 50, 55
-_DT, _DT_MIN, _GROUND_STEPS, _VALUE_SCALE = 51, 52, 53, 54
-_N_FLOAT = 56
-# layout of the integer parameter vector
-_I_EXCEEDANCE, _I_FACES, _I_HEUN, _I_LOG, _I_COARSE, _I_ZOOMS, _I_STARTS = 0, 1, 2, 3, 4, 5, 6
-_I_FACE_DIM, _I_FACE_SIDE = 7, 8  # the absorbing face (semilag.absorbing_face); side 0: none
-_I_EXITS = 9  # 12 flags, 2 k + (0: upper, 1: lower face of dimension k): the exits (mca.exit_faces)
-_I_DENSE = 21  # 1: the value's arrays are a dense tensor of node values (see CompiledSLPolicy), 0: a train
-_N_INT = 22
-_FACES_CODE = {"absorbing": 0, "clamped": 1, "soft": 2}
 
 # how the kernel reads the value: "dense" interpolates the train's full tensor of node values (the same
 # multilinear function as the hat-basis train, ~64 reads instead of sum_k r_{k-1} r_k multiply-adds: at the
 # packaged value's ranks ~100x fewer operations per read), "train" contracts the cores, "auto" is dense up to
 # DENSE_MAX_NODES nodes (8 bytes each: 134 MB; the packaged value's 573,300 nodes take 4.6 MB)
 READERS = ("auto", "dense", "train")
-DENSE_MAX_NODES = 2**24
 PARALLEL_MIN_STATES = 4  # batches this large share the states among numba's threads (the repair, the H-V diagram)
 
-# status bits returned by the kernel (the numpy path raises at the same conditions)
-_BAD_INFLOW, _BAD_POINT, _BAD_ROTOR = 1, 2, 4
 # how a compiled rollout ended (rollout.Termination): airborne at the step limit, on the ground, out of the box
 FLYING, DOWN, OUT = 0, 1, 2
-
-_JIT = {"cache": True, "error_model": "numpy"}  # IEEE division (inf, nan) as in the numpy path
 
 
 def compiled_policy_supported(problem: object, value: object, search: ControlSearch) -> bool:
@@ -246,242 +237,9 @@ def _chosen_reader(reader: str, nodes: int) -> str:
     return reader
 
 
-def _train_arrays(train: FunctionTrain) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
-    """(cores, core offsets, ranks): the cores with the node axis first, (N_k, r_{k-1}, r_k), concatenated."""
-    flat = [np.ascontiguousarray(np.moveaxis(np.asarray(c, dtype=float), 1, 0)).reshape(-1) for c in train.cores]
-    offsets = np.cumsum([0] + [f.size for f in flat]).astype(np.int64)
-    ranks = np.array([1] + [c.shape[2] for c in train.cores], dtype=np.int64)
-    return np.ascontiguousarray(np.concatenate(flat)), offsets, ranks
-
-
-def _dense_arrays(train: FunctionTrain) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.int64]]:
-    """(node values in C order, strides in elements, unit ranks): the train's full tensor, read multilinearly."""
-    full = np.ascontiguousarray(train.to_full(max_elements=DENSE_MAX_NODES), dtype=float)
-    strides = np.array([s // full.itemsize for s in full.strides], dtype=np.int64)
-    return full.reshape(-1), strides, np.ones(train.ndim + 1, dtype=np.int64)
-
-
-def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch, transform, *, dense: bool
-                ) -> tuple:  # fmt: skip
-    f = np.full(_N_FLOAT, np.nan)
-    f[_LOWER : _LOWER + 6] = problem.lower
-    f[_UPPER : _UPPER + 6] = problem.upper
-    f[_ULOWER : _ULOWER + 2] = problem.control_lower
-    f[_UUPPER : _UUPPER + 2] = problem.control_upper
-    f[_XSCALE : _XSCALE + 6] = state_scale(problem.model)
-    f[_USCALE : _USCALE + 2] = control_scale(problem.model)
-    f[_STAGE_W : _STAGE_W + 8] = problem.stage_weights
-    f[_TERM_W : _TERM_W + 5] = problem.terminal_weights
-    f[_LIMITS : _LIMITS + 4] = problem._landing_limits_normalized
-    f[_AIM : _AIM + 4] = problem._landing_aim_normalized
-    f[_GLIDE] = problem.x2_glide
-    f[_GROUND_TOL] = problem.ground_tolerance_normalized
-    f[_UNSAFE] = problem.unsafe_landing_cost
-    f[_FACE_COST] = problem.face_cost
-    f[_FACE_LAYER] = problem.face_layer
-    f[_BETA] = problem.discount
-    f[_EXIT_SURCHARGE] = problem.exit_surcharge
-    f[_DT], f[_DT_MIN], f[_GROUND_STEPS] = scheme.dt, scheme.dt_min, scheme.ground_steps
-    log = transform is not None and transform.kind == "log"
-    if transform is not None and transform.kind not in ("identity", "log"):
-        raise ValueError(f"transform kind {transform.kind!r}: the compiled policy knows 'identity' and 'log'")
-    f[_VALUE_SCALE] = transform.scale if log else 1.0
-    assert not np.any(np.isnan(f)), "a slot of the parameter layout is not filled"
-    i = np.zeros(_N_INT, dtype=np.int64)
-    i[_I_EXCEEDANCE] = problem.landing_penalty == "exceedance"
-    i[_I_FACES] = _FACES_CODE[problem.faces]
-    i[_I_HEUN] = scheme.integrator == "heun"
-    i[_I_LOG] = log
-    i[_I_COARSE] = search.coarse
-    i[_I_ZOOMS] = search.zooms
-    i[_I_STARTS] = search.starts
-    face = absorbing_face(problem)
-    if face is not None:
-        i[_I_FACE_DIM], i[_I_FACE_SIDE] = face
-    for dim, side in exit_faces(problem):
-        i[_I_EXITS + 2 * dim + (0 if side > 0 else 1)] = 1
-    i[_I_DENSE] = dense
-    return f, i
-
-
-def _raise_for(status: NDArray[np.int64]) -> None:
-    if status[0] & _BAD_ROTOR:
-        raise ValueError("rotor speed Omega must be positive")
-    if status[0] & _BAD_INFLOW:
-        raise FloatingPointError(f"inflow solve failed to converge for {status[1]} state(s)")
-    if status[0] & _BAD_POINT:
-        raise ValueError("points must be finite (NaN or inf cannot be located on the grid)")
-
-
 # ----------------------------------------------------------------------------------------------------------
 # compiled kernels
 # ----------------------------------------------------------------------------------------------------------
-@numba.njit(**_JIT)
-def _drift(xn, u0, u1, p, f, out):  # pragma: no cover - compiled
-    """``Problem.drift``: eq 8 in eq 18 units (x / s -> rhs -> * s); returns True if the inflow solve failed."""
-    s = f[_XSCALE : _XSCALE + 6]
-    for k in range(6):
-        out[k] = xn[k] / s[k]  # the SI state, in place: derivative_into reads it all before it writes
-    bad = derivative_into(out, u0 / f[_USCALE], u1 / f[_USCALE + 1], p, out)
-    for k in range(6):
-        out[k] *= s[k]
-    return bad
-
-
-@numba.njit(**_JIT)
-def _terminal(x, f, exceedance):  # pragma: no cover - compiled
-    """``Problem.terminal_cost`` at one normalised state."""
-    if exceedance:
-        return f[_UNSAFE] * exceedance_form(x, f[_AIM : _AIM + 4], f[_LIMITS : _LIMITS + 4])
-    if safe_landing_form(x, f[_LIMITS : _LIMITS + 4], f[_GROUND_TOL]):
-        return 0.0
-    return terminal_weight_form(x, f[_TERM_W : _TERM_W + 5], f[_GLIDE]) + f[_UNSAFE]
-
-
-@numba.njit(**_JIT)
-def _cell(xk, nodes, a0, n):  # pragma: no cover - compiled
-    """Cell j and fraction t in [0, 1] of coordinate ``xk`` on the n nodes at ``nodes[a0:]`` (clamped to them)."""
-    xk = np.minimum(np.maximum(xk, nodes[a0]), nodes[a0 + n - 1])  # Grid.clamp
-    lo, hi = 0, n  # searchsorted(side="right"): the first node > xk
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if nodes[a0 + mid] <= xk:
-            lo = mid + 1
-        else:
-            hi = mid
-    j = min(max(lo - 1, 0), n - 2)
-    t = (xk - nodes[a0 + j]) / (nodes[a0 + j + 1] - nodes[a0 + j])
-    return j, np.minimum(np.maximum(t, 0.0), 1.0)
-
-
-@numba.njit(**_JIT)
-def _train_value(pt, nodes, node_start, cores, core_start, ranks, q, qn):  # pragma: no cover - compiled
-    """``FunctionTrain.evaluate`` at one point: locate the cells (:func:`_cell`), blend slices, multiply."""
-    d = node_start.shape[0] - 1
-    q[0] = 1.0
-    for k in range(d):
-        j, t = _cell(pt[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
-        r0, r1 = ranks[k], ranks[k + 1]
-        c0 = core_start[k] + j * r0 * r1  # slice j; slice j + 1 follows at + r0 r1
-        for b in range(r1):
-            acc = 0.0
-            for a in range(r0):
-                g = (1.0 - t) * cores[c0 + a * r1 + b] + t * cores[c0 + r0 * r1 + a * r1 + b]
-                acc += q[a] * g
-            qn[b] = acc
-        for b in range(r1):
-            q[b] = qn[b]
-    return q[0]
-
-
-@numba.njit(**_JIT)
-def _dense_value(pt, nodes, node_start, values, strides, cell, frac):  # pragma: no cover - compiled
-    """Multilinear interpolation of node values at one point: the same function as the train's hat-basis read.
-
-    The cell of each coordinate (:func:`_cell`, as :func:`_train_value`); then the 2^d corners of the cell,
-    weighted by the products of (1 - t_k) and t_k. ``cell`` and ``frac`` are scratch of length d.
-    """
-    d = node_start.shape[0] - 1
-    for k in range(d):
-        j, t = _cell(pt[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
-        cell[k], frac[k] = j, t
-    base = 0
-    for k in range(d):
-        base += int(cell[k]) * strides[k]
-    acc = 0.0
-    for corner in range(1 << d):
-        weight, offset = 1.0, base
-        for k in range(d):
-            if (corner >> k) & 1:
-                weight *= frac[k]
-                offset += strides[k]
-            else:
-                weight *= 1.0 - frac[k]
-        if weight != 0.0:
-            acc += weight * values[offset]
-    return acc
-
-
-@numba.njit(**_JIT)
-def _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores, core_start, ranks, w):  # pragma: no cover
-    """``sl_q_values`` for one state and control: step, first crossing, what follows, discounted sum.
-
-    ``g_state`` is the state-only part of the stage cost (the soft faces' penalty, else 0). ``w`` is scratch
-    (rows: b0, b1, predictor, end, train buffers). Returns (objective, status bits).
-    """
-    b0, b1, pred, xe, q, qn = w[0, :6], w[1, :6], w[2, :6], w[3, :6], w[4], w[5]
-    bad = _BAD_INFLOW if _drift(x, u0, u1, p, f, b0) else 0
-    lower, upper = f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6]
-    dim, side = i[_I_FACE_DIM], i[_I_FACE_SIDE]
-    # semilag._step_length: shorter steps near the absorbing face (the ground)
-    if side == 0:
-        dt = f[_DT]
-    else:
-        wall = upper[dim] if side > 0 else lower[dim]
-        approach = np.maximum(side * b0[dim], 1e-12)
-        to_face = side * (wall - x[dim]) / approach
-        dt = np.minimum(np.maximum(to_face / f[_GROUND_STEPS], f[_DT_MIN]), f[_DT])
-    if i[_I_HEUN]:
-        for k in range(6):
-            pred[k] = np.minimum(np.maximum(x[k] + dt * b0[k], lower[k]), upper[k])
-        if _drift(pred, u0, u1, p, f, b1):
-            bad |= _BAD_INFLOW
-        for k in range(6):
-            xe[k] = x[k] + 0.5 * dt * (b0[k] + b1[k])
-    else:
-        for k in range(6):
-            xe[k] = x[k] + dt * b0[k]
-    # semilag.sl_step: the fraction of the step at which each coordinate leaves the box (0: on a face moving out)
-    ground, others = np.inf, np.inf
-    for k in range(6):
-        delta = xe[k] - x[k]
-        f_hi = np.maximum((upper[k] - x[k]) / delta if xe[k] > upper[k] else np.inf, 0.0)
-        f_lo = np.maximum((lower[k] - x[k]) / delta if xe[k] < lower[k] else np.inf, 0.0)
-        if side != 0 and k == dim:  # the absorbing face is not an exit
-            if side > 0:
-                ground, f_hi = f_hi, np.inf
-            else:
-                ground, f_lo = f_lo, np.inf
-        if i[_I_EXITS + 2 * k]:  # the other faces clamp (the projection below)
-            others = np.minimum(others, f_hi)
-        if i[_I_EXITS + 2 * k + 1]:
-            others = np.minimum(others, f_lo)
-    first = np.minimum(ground, others)
-    if not np.isfinite(first):
-        event, s = CONTINUE, 1.0
-    elif ground <= others:
-        event, s = GROUND, first
-    else:
-        event, s = FACE, first
-    for k in range(6):
-        e = x[k] + s * (xe[k] - x[k])
-        if event == GROUND and k == dim:  # exactly on the absorbing face
-            e = upper[dim] if side > 0 else lower[dim]
-        xe[k] = np.minimum(np.maximum(e, lower[k]), upper[k])
-    duration = s * dt
-    if event == CONTINUE:
-        for k in range(6):
-            if not np.isfinite(xe[k]):
-                bad |= _BAD_POINT
-        if bad & _BAD_POINT:
-            after = np.nan
-        else:
-            if i[_I_DENSE]:
-                after = _dense_value(xe, nodes, node_start, cores, core_start, q, qn)
-            else:
-                after = _train_value(xe, nodes, node_start, cores, core_start, ranks, q, qn)
-            if i[_I_LOG]:
-                after = f[_VALUE_SCALE] * np.expm1(after)  # ValueTransform.inverse
-    elif event == GROUND:
-        after = _terminal(xe, f, i[_I_EXCEEDANCE])
-    else:
-        after = _terminal(xe, f, i[_I_EXCEEDANCE]) + f[_EXIT_SURCHARGE]  # Problem.exit_cost
-    g = stage_cost_form(x, (u0, u1), f[_STAGE_W : _STAGE_W + 8])
-    if i[_I_FACES] == 2:
-        g = g + g_state
-    return g * duration + np.exp(-f[_BETA] * duration) * after, bad
-
-
 @numba.njit(parallel=True, **_JIT)
 def _level(x, u0s, u1s, n, q, bads, g_state, p, f, i, nodes, node_start, cores, core_start, ranks, w, par
            ):  # fmt: skip  # pragma: no cover - compiled

@@ -1,0 +1,358 @@
+"""The full-grid semi-Lagrangian iteration, compiled: what does not change between sweeps is computed once.
+
+:func:`autorot.dp.fullgrid.solve_sl_policy_iteration` sweeps the Bellman operator
+(:func:`~autorot.dp.semilag.sl_bellman`) and the fixed-policy operator over every node. In numpy each sweep
+integrates one step of the model for every node and candidate control (99 candidates, two drift evaluations
+each with Heun, each drift an inflow solve), although the step from a node under a control does not depend on
+the value: only the value read at its end does. This engine keeps the value-independent part of each
+candidate's objective, the *stencil* (:func:`autorot.dp._kernels._stencil`): the cell its step ends in and the
+fractions in it, the stage cost of the step and its discount (or the whole cost when the step ends on the
+ground or a face). A candidate whose stencil is kept costs one multilinear read (64 corners) instead of two
+inflow solves.
+
+- The coarse candidates of :class:`~autorot.dp.bellman.ControlSearch` are the same at every sweep: their
+  stencils are computed in the first sweep and read ever after.
+- A zoom level's candidates depend on the level's window (centred on the best candidate so far), which stops
+  moving once the policy settles: each node keeps its last window and the stencils in it, recomputed only
+  where the window moved.
+- The chosen candidate's stencil is the frozen policy's: the fixed-policy sweeps and the next Bellman sweep's
+  incumbent only read it (no drift at all).
+- Whole levels are kept while they fit ``cache_bytes`` (coarse first); a level that does not fit is computed
+  on every sweep, as in numpy. Fractions may be kept in float32 (half the memory, ~1e-7 relative in a read).
+- The nodes are shared among numba's threads (``numba.set_num_threads``); every node's search is the serial
+  code, so results do not depend on the thread count.
+
+With float64 fractions the values are the numpy path's to round-off (the same candidates, tie rules and
+objective; the reads are the same multilinear function summed in another order): tests/dp/test_engine.py.
+Only the autorotation :class:`~autorot.dp.problem.Problem` with a single-start search is compiled
+(:func:`engine_supported`); other problems use the numpy path.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from ..ft import Grid
+from ._kernels import (
+    _FACE_COST,
+    _FACE_LAYER,
+    _I_COARSE,
+    _I_FACES,
+    _I_HEUN,
+    _I_LOG,
+    _I_ZOOMS,
+    _JIT,
+    _LOWER,
+    _ULOWER,
+    _UPPER,
+    _UUPPER,
+    _VALUE_SCALE,
+    _inverse,
+    _parameters,
+    _raise_for,
+    _stencil,
+    _stencil_value,
+)
+from .bellman import ControlSearch
+from .problem import Problem, face_penalty_form
+from .semilag import SemiLagrangian
+from .transform import ValueTransform
+
+__all__ = ["DEFAULT_ENGINE_CACHE_BYTES", "CompiledSLGrid", "engine_supported", "stencil_bytes"]
+
+FloatArray = NDArray[np.float64]
+DEFAULT_ENGINE_CACHE_BYTES = 8 * 2**30  # kept stencils; the machine this was measured on has 24 GB
+PROGRESS_BLOCK = 65536  # nodes per call of the sweep kernel (a progress report after each)
+_UNSET = -2  # base of a stencil not computed yet (-1: the step ends on the ground or a face)
+
+
+def engine_supported(problem: object, grid: object, search: ControlSearch) -> bool:
+    """Whether :class:`CompiledSLGrid` serves this solve: the autorotation Problem on a 6-D grid, one start."""
+    return (isinstance(problem, Problem) and isinstance(grid, Grid) and grid.ndim == 6
+            and isinstance(search, ControlSearch) and search.starts == 1)  # fmt: skip
+
+
+def stencil_bytes(frac_dtype: type = np.float64) -> int:
+    """Bytes of one kept stencil: int32 cell, 6 fractions, float64 cost and discount."""
+    return 4 + 6 * np.dtype(frac_dtype).itemsize + 16
+
+
+class CompiledSLGrid:
+    """The nodes of a full-grid semi-Lagrangian solve, its kept stencils and the frozen policy.
+
+    Parameters
+    ----------
+    problem : Problem
+    grid : Grid
+        The grid in DP coordinates (its nodes, C order).
+    scheme : SemiLagrangian
+    search : ControlSearch
+        One start (``starts == 1``).
+    transform : ValueTransform or None
+        What the iteration stores (``None``: v itself).
+    cache_bytes : int
+        Budget for kept stencils; whole levels are kept in the order coarse, zoom 1, zoom 2, ... while they fit.
+    frac_dtype : {numpy.float64, numpy.float32}
+        How the kept fractions are stored.
+    """
+
+    def __init__(self, problem: Problem, grid: Grid, scheme: SemiLagrangian, search: ControlSearch,
+                 transform: ValueTransform | None, *, cache_bytes: int = DEFAULT_ENGINE_CACHE_BYTES,
+                 frac_dtype: type = np.float64) -> None:  # fmt: skip
+        if not engine_supported(problem, grid, search):
+            raise TypeError("CompiledSLGrid needs the autorotation Problem, a 6-D Grid and a one-start ControlSearch")
+        if cache_bytes < 0:
+            raise ValueError(f"cache_bytes = {cache_bytes}: must be >= 0")
+        if np.dtype(frac_dtype) not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise ValueError(f"frac_dtype = {frac_dtype!r}: expected numpy.float64 or numpy.float32")
+        if transform is not None and transform.kind not in ("identity", "log"):
+            raise ValueError(f"transform kind {transform.kind!r}: the engine knows 'identity' and 'log'")
+        self.grid, self.shape = grid, tuple(int(n) for n in grid.shape)
+        self._f, self._i = _parameters(problem, scheme, search, transform, dense=True)
+        self._p = np.ascontiguousarray(problem.model.vector, dtype=np.float64)
+        self._nodes = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float) for a in grid.nodes]))
+        self._node_start = np.cumsum([0] + [len(a) for a in grid.nodes]).astype(np.int64)
+        self._strides = np.array([math.prod(self.shape[k + 1 :]) for k in range(6)], dtype=np.int64)
+        idx = np.stack(np.unravel_index(np.arange(grid.size), self.shape), axis=1).astype(np.int64)
+        points = grid.points(idx)
+        absorbing = np.asarray(problem.absorbing(points), dtype=bool)
+        self.active = np.flatnonzero(~absorbing)
+        self.absorbing = np.flatnonzero(absorbing)
+        self._xs = np.ascontiguousarray(points[self.active])
+        ground_v = np.asarray(problem.terminal_cost(points[absorbing]), dtype=float)
+        self._ground_w = ground_v if transform is None else transform.forward(ground_v)
+        del points, idx
+        lo, hi = np.asarray(problem.control_lower, dtype=float), np.asarray(problem.control_upper, dtype=float)
+        self._coarse = np.ascontiguousarray(search.coarse_controls(lo, hi))
+        self._zoom_t = np.linspace(0.0, 1.0, search.zoom)
+        n = self.active.size
+        sizes = [self._coarse.shape[0]] + [search.zoom**2] * search.zooms
+        per = stencil_bytes(frac_dtype)
+        kept, budget = [], cache_bytes
+        for level, k in enumerate(sizes):
+            need = n * k * per + (0 if level == 0 else n * 4 * 8)  # a zoom level also keeps its window
+            if need > budget:
+                break
+            kept.append(level)
+            budget -= need
+        self.kept_levels = tuple(kept)
+        self._coarse_kept = 0 in kept
+        nz_kept = sum(1 for level in kept if level > 0)
+        nc = self._coarse.shape[0] if self._coarse_kept else 0
+        kz = search.zoom**2
+        self._c = _stencils(n if self._coarse_kept else 0, nc, frac_dtype)
+        self._z = _stencils(nz_kept * n, kz, frac_dtype)
+        self._zkey = np.full((nz_kept * n, 4), np.nan)
+        self._z_levels = nz_kept
+        self._pol = _stencils(n, 1, np.float64)
+        self._pol_u = np.full((n, 2), np.nan)
+        self.scheme = scheme
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the kept stencils, the policy and the node points."""
+        arrays = [*self._c, *self._z, self._zkey, *self._pol, self._pol_u, self._xs, self.active]
+        return int(sum(a.nbytes for a in arrays))
+
+    def _table(self, stored: FloatArray) -> FloatArray:
+        return np.ascontiguousarray(stored, dtype=np.float64).reshape(-1)
+
+    def bellman(self, stored: FloatArray, incumbent: bool = True,
+                progress: Callable[[int, int], None] | None = None) -> tuple[FloatArray, FloatArray, int]:  # fmt: skip
+        """One Bellman sweep: the new stored values (flat), the greedy controls (nodes, 2; NaN on the ground)
+        and the drift evaluations made. With ``incumbent`` each node's last greedy control is offered first and
+        wins ties (:func:`~autorot.dp.bellman.minimise_over_controls`); the greedy controls become the frozen
+        policy of :meth:`policy`. ``progress(done, total)`` after each block of nodes."""
+        table = self._table(stored)
+        n = self.active.size
+        out_w = np.empty(n)
+        status = np.zeros(n, dtype=np.int64)
+        drifts = np.zeros(n, dtype=np.int64)
+        for start in range(0, n, PROGRESS_BLOCK):
+            stop = min(start + PROGRESS_BLOCK, n)
+            _bellman_sweep(start, stop, self._xs, table, out_w, status, drifts, self._p, self._f, self._i,
+                           self._nodes, self._node_start, self._strides, self._coarse, self._zoom_t, self._coarse_kept,
+                           self._z_levels, *self._c, *self._z, self._zkey, *self._pol, self._pol_u,
+                           1 if incumbent else 0)  # fmt: skip
+            if progress is not None:
+                progress(stop, n)
+        _check(status)
+        new = np.empty(table.size)
+        new[self.active] = out_w
+        new[self.absorbing] = self._ground_w
+        controls = np.full((table.size, 2), np.nan)
+        controls[self.active] = self._pol_u
+        return new, controls, int(drifts.sum())
+
+    def policy(self, stored: FloatArray) -> FloatArray:
+        """One sweep of the frozen policy of the last :meth:`bellman` (reads only: no drift evaluations)."""
+        if not np.all(np.isfinite(self._pol_u)):
+            raise RuntimeError("CompiledSLGrid.policy before a Bellman sweep froze a policy")
+        table = self._table(stored)
+        out_w = np.empty(self.active.size)
+        _policy_sweep(table, out_w, self._f, self._i, self._strides, *self._pol)
+        new = np.empty(table.size)
+        new[self.active] = out_w
+        new[self.absorbing] = self._ground_w
+        return new
+
+
+def _stencils(rows: int, k: int, frac_dtype: type) -> tuple[np.ndarray, ...]:
+    """(base int32, fractions, a, decay) for ``rows`` x ``k`` candidates, all unset."""
+    return (np.full((rows, k), _UNSET, dtype=np.int32), np.zeros((rows, k, 6), dtype=frac_dtype),
+            np.zeros((rows, k)), np.zeros((rows, k)))  # fmt: skip
+
+
+def _check(status: NDArray[np.int64]) -> None:
+    bad = np.flatnonzero(status)
+    if bad.size:
+        _raise_for(np.array([int(np.bitwise_or.reduce(status[bad])), bad.size], dtype=np.int64))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# compiled sweeps
+# ----------------------------------------------------------------------------------------------------------
+@numba.njit(**_JIT)
+def _forward(v, f, i):  # pragma: no cover - compiled
+    """``ValueTransform.forward``."""
+    if i[_I_LOG]:
+        return np.log1p(np.maximum(v, 0.0) / f[_VALUE_SCALE])
+    return v
+
+
+@numba.njit(**_JIT)
+def _objective_of(a, decay, base, frac, table, strides, f, i):  # pragma: no cover - compiled
+    """The objective of a candidate from its stencil: ``a`` on the ground or a face, else
+    ``a + decay * inverse(read)`` (:func:`autorot.dp._kernels._objective`'s arithmetic)."""
+    if base < 0:
+        return a
+    return a + decay * _inverse(_stencil_value(base, frac, table, strides), f, i)
+
+
+@numba.njit(**_JIT)
+def _candidate(x, u0, u1, g_state, p, f, i, nodes, node_start, strides, w, frac, kb, kf, ka, kd, row, col
+               ):  # fmt: skip  # pragma: no cover - compiled
+    """The stencil of one candidate into the kept arrays at ``[row, col]``; returns its status bits."""
+    a, decay, base, bad = _stencil(x, u0, u1, g_state, p, f, i, nodes, node_start, strides, w, frac)
+    kb[row, col], ka[row, col], kd[row, col] = base, a, decay
+    for k in range(6):
+        kf[row, col, k] = frac[k]
+    return bad
+
+
+@numba.njit(parallel=True, **_JIT)
+def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes, node_start, strides, coarse, zoom_t,
+                   coarse_kept, z_levels, cb, cf, ca, cd, zb, zf, za, zd, zkey, pb, pf, pa, pd, pu, use_incumbent
+                   ):  # fmt: skip  # pragma: no cover - compiled
+    """``sl_bellman`` at every active node (see the module docstring); the greedy controls and their stencils
+    into the policy arrays (pb, pf, pa, pd, pu)."""
+    n = xs.shape[0]
+    nc = coarse.shape[0]
+    nz = zoom_t.shape[0]
+    kz = nz * nz
+    side = i[_I_COARSE]
+    zooms = i[_I_ZOOMS]
+    per = 2 if i[_I_HEUN] else 1
+    lo0, lo1, hi0, hi1 = f[_ULOWER], f[_ULOWER + 1], f[_UUPPER], f[_UUPPER + 1]
+    for r in numba.prange(start, stop):
+        x = xs[r]
+        w = np.empty((4, 6))
+        frac = np.empty(6)
+        bf = np.empty(6)  # the best candidate's stencil so far
+        lf = np.empty(6)  # the best of the current zoom level
+        # one row of scratch stencils for levels that are not kept
+        sb = np.empty((1, kz if kz > nc else nc), dtype=np.int32)
+        sf = np.empty((1, sb.shape[1], 6), dtype=cf.dtype)
+        sa = np.empty((1, sb.shape[1]))
+        sd = np.empty((1, sb.shape[1]))
+        g_state = 0.0
+        if i[_I_FACES] == 2:
+            g_state = face_penalty_form(x, f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6], f[_FACE_LAYER],
+                                        f[_FACE_COST])  # fmt: skip
+        bad = 0
+        made = 0
+        have = False
+        bq, bu0, bu1, ba, bd, bb = np.inf, 0.0, 0.0, 0.0, 0.0, -1
+        if use_incumbent and np.isfinite(pu[r, 0]) and np.isfinite(pu[r, 1]):
+            bq = _objective_of(pa[r, 0], pd[r, 0], pb[r, 0], pf[r, 0], table, strides, f, i)
+            bu0, bu1, ba, bd, bb = pu[r, 0], pu[r, 1], pa[r, 0], pd[r, 0], pb[r, 0]
+            for k in range(6):
+                bf[k] = pf[r, 0, k]
+            have = True
+        # the coarse grid (the incumbent first: it wins ties)
+        for k in range(nc):
+            if coarse_kept:
+                if cb[r, k] == _UNSET:
+                    bad |= _candidate(x, coarse[k, 0], coarse[k, 1], g_state, p, f, i, nodes, node_start, strides,
+                                      w, frac, cb, cf, ca, cd, r, k)  # fmt: skip
+                    made += 1
+                kb, kf, ka, kd, row = cb, cf, ca, cd, r
+            else:
+                bad |= _candidate(x, coarse[k, 0], coarse[k, 1], g_state, p, f, i, nodes, node_start, strides,
+                                  w, frac, sb, sf, sa, sd, 0, k)  # fmt: skip
+                made += 1
+                kb, kf, ka, kd, row = sb, sf, sa, sd, 0
+            q = _objective_of(ka[row, k], kd[row, k], kb[row, k], kf[row, k], table, strides, f, i)
+            if not have or q < bq:
+                bq, bu0, bu1, ba, bd, bb = q, coarse[k, 0], coarse[k, 1], ka[row, k], kd[row, k], kb[row, k]
+                for j in range(6):
+                    bf[j] = kf[row, k, j]
+                have = True
+        # the zooms around the best so far
+        wd0, wd1 = (hi0 - lo0) / (side - 1), (hi1 - lo1) / (side - 1)
+        for level in range(zooms):
+            a0, c0 = max(bu0 - wd0, lo0), min(bu0 + wd0, hi0)
+            a1, c1 = max(bu1 - wd1, lo1), min(bu1 + wd1, hi1)
+            kept = level < z_levels
+            zr = level * n + r
+            hit = False
+            if kept:
+                hit = zkey[zr, 0] == a0 and zkey[zr, 1] == c0 and zkey[zr, 2] == a1 and zkey[zr, 3] == c1
+            lq, lk, la, ld, lb = np.inf, -1, 0.0, 0.0, -1
+            for k in range(kz):
+                if kept:
+                    if not hit:
+                        bad |= _candidate(x, a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz],
+                                          g_state, p, f, i, nodes, node_start, strides, w, frac, zb, zf, za, zd,
+                                          zr, k)  # fmt: skip
+                        made += 1
+                    kb, kf, ka, kd, row = zb, zf, za, zd, zr
+                else:
+                    bad |= _candidate(x, a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz],
+                                      g_state, p, f, i, nodes, node_start, strides, w, frac, sb, sf, sa, sd, 0, k
+                                      )  # fmt: skip
+                    made += 1
+                    kb, kf, ka, kd, row = sb, sf, sa, sd, 0
+                q = _objective_of(ka[row, k], kd[row, k], kb[row, k], kf[row, k], table, strides, f, i)
+                if lk < 0 or q < lq:
+                    lq, lk, la, ld, lb = q, k, ka[row, k], kd[row, k], kb[row, k]
+                    for j in range(6):
+                        lf[j] = kf[row, k, j]
+            if kept and not hit:
+                zkey[zr, 0], zkey[zr, 1], zkey[zr, 2], zkey[zr, 3] = a0, c0, a1, c1
+            if lq < bq:  # the start is the centre of its window: this only decides exact ties
+                bu0 = a0 + (c0 - a0) * zoom_t[lk // nz]
+                bu1 = a1 + (c1 - a1) * zoom_t[lk % nz]
+                bq, ba, bd, bb = lq, la, ld, lb
+                for j in range(6):
+                    bf[j] = lf[j]
+            wd0, wd1 = (c0 - a0) / (nz - 1), (c1 - a1) / (nz - 1)
+        out_w[r] = _forward(bq, f, i)
+        pu[r, 0], pu[r, 1] = bu0, bu1
+        pa[r, 0], pd[r, 0], pb[r, 0] = ba, bd, bb
+        for j in range(6):
+            pf[r, 0, j] = bf[j]
+        status[r] = bad
+        drifts[r] = made * per
+
+
+@numba.njit(parallel=True, **_JIT)
+def _policy_sweep(table, out_w, f, i, strides, pb, pf, pa, pd):  # pragma: no cover - compiled
+    """``sl_fixed_policy`` at every active node from the frozen policy's stencils."""
+    for r in numba.prange(out_w.shape[0]):
+        out_w[r] = _forward(_objective_of(pa[r, 0], pd[r, 0], pb[r, 0], pf[r, 0], table, strides, f, i), f, i)
