@@ -70,17 +70,24 @@ def test_results_do_not_depend_on_the_thread_count_or_the_budget(small):
     finally:
         numba.set_num_threads(threads)
     np.testing.assert_array_equal(one.stored, base.stored)
-    nothing_kept = _solve(p, g, "compiled", cache_bytes=0)  # every candidate integrated at every sweep
+    nothing_kept = _solve(p, g, "compiled", cache_bytes=0, precision="double")  # all integrated every sweep
     assert nothing_kept.memory.cached_levels == ()
     np.testing.assert_array_equal(nothing_kept.stored, base.stored)
 
 
-def test_float32_fractions_read_to_single_precision(small):
+def test_single_precision_steps_agree_to_single_precision(small):
     p, g = small
     base = _solve(p, g, "compiled")
-    half = _solve(p, g, "compiled", frac_dtype=np.float32)
-    assert stencil_bytes(np.float32) < stencil_bytes(np.float64)
+    assert base.memory.drift_cache_bytes > 0
+    half = _solve(p, g, "compiled", precision="single")
+    assert (stencil_bytes("single"), stencil_bytes("double")) == (36, 68)
+    # stored log1p(v / 100) ~ 0-5; float32 carries ~6e-8 relative per factor, summed over 3 sweeps
     np.testing.assert_allclose(half.stored, base.stored, rtol=0.0, atol=1e-5)
+    assert not np.array_equal(half.stored, base.stored)  # it is another precision, not the same path
+    # "auto" falls back to single when the double steps do not all fit the budget
+    fits = CompiledSLGrid(p, g, SCHEME, ControlSearch(), LOG)
+    tight = CompiledSLGrid(p, g, SCHEME, ControlSearch(), LOG, cache_bytes=fits.nbytes * 3 // 4)
+    assert (fits.precision, tight.precision) == ("double", "single")
 
 
 def test_engine_choice_and_its_errors(small):
@@ -89,6 +96,8 @@ def test_engine_choice_and_its_errors(small):
     assert not engine_supported(p, g, ControlSearch(starts=2))
     with pytest.raises(TypeError, match="one-start ControlSearch"):
         CompiledSLGrid(p, g, SCHEME, ControlSearch(starts=2), LOG)
+    with pytest.raises(ValueError, match="precision = 'half'"):
+        CompiledSLGrid(p, g, SCHEME, ControlSearch(), LOG, precision="half")
     with pytest.raises(ValueError, match="engine = 'gpu'"):
         _solve(p, g, "gpu")
     eng = CompiledSLGrid(p, g, SCHEME, ControlSearch(), LOG)

@@ -18,7 +18,8 @@ inflow solves.
 - The chosen candidate's stencil is the frozen policy's: the fixed-policy sweeps and the next Bellman sweep's
   incumbent only read it (no drift at all).
 - Whole levels are kept while they fit ``cache_bytes`` (coarse first); a level that does not fit is computed
-  on every sweep, as in numpy. Fractions may be kept in float32 (half the memory, ~1e-7 relative in a read).
+  on every sweep, as in numpy. In single precision the kept fractions, costs and discounts are float32 (36
+  instead of 68 bytes a step, ~1e-7 relative in an objective); "auto" keeps double where every level fits.
 - The nodes are shared among numba's threads (``numba.set_num_threads``); every node's search is the serial
   code, so results do not depend on the thread count.
 
@@ -63,11 +64,12 @@ from .problem import Problem, face_penalty_form
 from .semilag import SemiLagrangian
 from .transform import ValueTransform
 
-__all__ = ["DEFAULT_ENGINE_CACHE_BYTES", "CompiledSLGrid", "engine_supported", "stencil_bytes"]
+__all__ = ["DEFAULT_ENGINE_CACHE_BYTES", "PRECISIONS", "CompiledSLGrid", "engine_supported", "stencil_bytes"]
 
 FloatArray = NDArray[np.float64]
 DEFAULT_ENGINE_CACHE_BYTES = 8 * 2**30  # kept stencils; the machine this was measured on has 24 GB
 PROGRESS_BLOCK = 65536  # nodes per call of the sweep kernel (a progress report after each)
+PRECISIONS = ("auto", "double", "single")
 _UNSET = -2  # base of a stencil not computed yet (-1: the step ends on the ground or a face)
 
 
@@ -77,9 +79,13 @@ def engine_supported(problem: object, grid: object, search: ControlSearch) -> bo
             and isinstance(search, ControlSearch) and search.starts == 1)  # fmt: skip
 
 
-def stencil_bytes(frac_dtype: type = np.float64) -> int:
-    """Bytes of one kept stencil: int32 cell, 6 fractions, float64 cost and discount."""
-    return 4 + 6 * np.dtype(frac_dtype).itemsize + 16
+def stencil_bytes(precision: str = "double") -> int:
+    """Bytes of one kept step: an int32 cell, 6 fractions, the cost and the discount (float64 or float32)."""
+    return 4 + 8 * _dtype(precision).itemsize
+
+
+def _dtype(precision: str) -> np.dtype:
+    return np.dtype(np.float32 if precision == "single" else np.float64)
 
 
 class CompiledSLGrid:
@@ -96,20 +102,21 @@ class CompiledSLGrid:
     transform : ValueTransform or None
         What the iteration stores (``None``: v itself).
     cache_bytes : int
-        Budget for kept stencils; whole levels are kept in the order coarse, zoom 1, zoom 2, ... while they fit.
-    frac_dtype : {numpy.float64, numpy.float32}
-        How the kept fractions are stored.
+        Budget for kept steps; whole levels are kept in the order coarse, zoom 1, zoom 2, ... while they fit.
+    precision : {"auto", "double", "single"}
+        How the kept steps are stored (see the module docstring); "auto": double if every level fits the
+        budget in double, else single. The chosen one is :attr:`precision`.
     """
 
     def __init__(self, problem: Problem, grid: Grid, scheme: SemiLagrangian, search: ControlSearch,
                  transform: ValueTransform | None, *, cache_bytes: int = DEFAULT_ENGINE_CACHE_BYTES,
-                 frac_dtype: type = np.float64) -> None:  # fmt: skip
+                 precision: str = "auto") -> None:  # fmt: skip
         if not engine_supported(problem, grid, search):
             raise TypeError("CompiledSLGrid needs the autorotation Problem, a 6-D Grid and a one-start ControlSearch")
         if cache_bytes < 0:
             raise ValueError(f"cache_bytes = {cache_bytes}: must be >= 0")
-        if np.dtype(frac_dtype) not in (np.dtype(np.float64), np.dtype(np.float32)):
-            raise ValueError(f"frac_dtype = {frac_dtype!r}: expected numpy.float64 or numpy.float32")
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision = {precision!r}: expected one of {', '.join(PRECISIONS)}")
         if transform is not None and transform.kind not in ("identity", "log"):
             raise ValueError(f"transform kind {transform.kind!r}: the engine knows 'identity' and 'log'")
         self.grid, self.shape = grid, tuple(int(n) for n in grid.shape)
@@ -132,14 +139,11 @@ class CompiledSLGrid:
         self._zoom_t = np.linspace(0.0, 1.0, search.zoom)
         n = self.active.size
         sizes = [self._coarse.shape[0]] + [search.zoom**2] * search.zooms
-        per = stencil_bytes(frac_dtype)
-        kept, budget = [], cache_bytes
-        for level, k in enumerate(sizes):
-            need = n * k * per + (0 if level == 0 else n * 4 * 8)  # a zoom level also keeps its window
-            if need > budget:
-                break
-            kept.append(level)
-            budget -= need
+        if precision == "auto":
+            precision = "double" if len(_kept_levels(n, sizes, "double", cache_bytes)) == len(sizes) else "single"
+        self.precision = precision
+        kept = _kept_levels(n, sizes, precision, cache_bytes)
+        frac_dtype = _dtype(precision)
         self.kept_levels = tuple(kept)
         self._coarse_kept = 0 in kept
         nz_kept = sum(1 for level in kept if level > 0)
@@ -202,10 +206,22 @@ class CompiledSLGrid:
         return new
 
 
-def _stencils(rows: int, k: int, frac_dtype: type) -> tuple[np.ndarray, ...]:
+def _kept_levels(n: int, sizes: list[int], precision: str, cache_bytes: int) -> list[int]:
+    """The search levels whose steps at ``n`` nodes fit ``cache_bytes``, in order (coarse first)."""
+    kept, budget = [], cache_bytes
+    for level, k in enumerate(sizes):
+        need = n * k * stencil_bytes(precision) + (0 if level == 0 else n * 4 * 8)  # a zoom keeps its window
+        if need > budget:
+            break
+        kept.append(level)
+        budget -= need
+    return kept
+
+
+def _stencils(rows: int, k: int, dtype: np.dtype) -> tuple[np.ndarray, ...]:
     """(base int32, fractions, a, decay) for ``rows`` x ``k`` candidates, all unset."""
-    return (np.full((rows, k), _UNSET, dtype=np.int32), np.zeros((rows, k, 6), dtype=frac_dtype),
-            np.zeros((rows, k)), np.zeros((rows, k)))  # fmt: skip
+    return (np.full((rows, k), _UNSET, dtype=np.int32), np.zeros((rows, k, 6), dtype=dtype),
+            np.zeros((rows, k), dtype=dtype), np.zeros((rows, k), dtype=dtype))  # fmt: skip
 
 
 def _check(status: NDArray[np.int64]) -> None:
@@ -268,8 +284,8 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
         # one row of scratch stencils for levels that are not kept
         sb = np.empty((1, kz if kz > nc else nc), dtype=np.int32)
         sf = np.empty((1, sb.shape[1], 6), dtype=cf.dtype)
-        sa = np.empty((1, sb.shape[1]))
-        sd = np.empty((1, sb.shape[1]))
+        sa = np.empty((1, sb.shape[1]), dtype=ca.dtype)
+        sd = np.empty((1, sb.shape[1]), dtype=cd.dtype)
         g_state = 0.0
         if i[_I_FACES] == 2:
             g_state = face_penalty_form(x, f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6], f[_FACE_LAYER],

@@ -770,7 +770,7 @@ def solve_sl_policy_iteration(
     on_iterate: Callable[[FloatArray], None] | None = None,
     engine: Literal["auto", "compiled", "numpy"] = "auto",
     cache_bytes: int = DEFAULT_ENGINE_CACHE_BYTES,
-    frac_dtype: type = np.float64,
+    precision: str = "auto",
 ) -> Result:
     """Modified policy iteration of the semi-Lagrangian scheme on every node of the grid (FT-DP's operators).
 
@@ -819,8 +819,8 @@ def solve_sl_policy_iteration(
         the fixed-policy sweeps make no drift evaluations); "numpy": the operators of :mod:`autorot.dp.semilag`
         in blocks of ``chunk`` nodes (the reference); "auto": compiled where
         :func:`~autorot.dp._engine.engine_supported`, else numpy.
-    cache_bytes, frac_dtype
-        The compiled engine's budget for kept steps and the dtype of their cell fractions (float32 halves them).
+    cache_bytes, precision
+        The compiled engine's budget for kept steps and their precision (:class:`~autorot.dp._engine.CompiledSLGrid`).
 
     Returns
     -------
@@ -847,7 +847,7 @@ def solve_sl_policy_iteration(
     eng = None
     if compiled:
         eng = CompiledSLGrid(problem, sg.grid, scheme, search, transform, cache_bytes=cache_bytes,
-                             frac_dtype=frac_dtype)  # fmt: skip
+                             precision=precision)  # fmt: skip
 
         def bellman(w: FloatArray) -> tuple[FloatArray, int, object]:
             new, greedy, ev = eng.bellman(w, incumbent, progress)
