@@ -28,6 +28,8 @@ from .planning.policy import ValuePolicy
 
 __all__ = [
     "EXACT_SPEC",
+    "FLARE_SPEC",
+    "GRID_KINDS",
     "VALUE_FORMAT",
     "SolveSpec",
     "ValueFile",
@@ -40,6 +42,7 @@ __all__ = [
     "write_text_atomic",
 ]
 
+GRID_KINDS = ("uniform", "landing", "flare")  # the node layouts of problem_grid
 VALUE_FORMAT = "autorot-value/2"  # 2: the solve spec records the scheme, the transform and the grid
 
 
@@ -86,9 +89,10 @@ class SolveSpec:
     estimator : {"single", "double"}
         The Bellman minimum on one train, or chosen on one and priced on a second
         (:class:`~autorot.dp.ftsolve.FTSettings`; semi-Lagrangian only).
-    grid : {"uniform", "landing"}
+    grid : {"uniform", "landing", "flare"}
         The nodes of each level (:func:`problem_grid`): ``levels`` nodes per dimension, or the landing grid
-        with ``levels`` heights and fewer nodes elsewhere, among them the safe-landing limits.
+        with ``levels`` heights and fewer nodes elsewhere, among them the safe-landing limits, or the flare
+        grid: the landing grid with more nodes where the touchdown is decided.
     solver : {"ft", "exact"}
         FT-DP (:func:`~autorot.dp.ftsolve.solve_ft`), or the exact full-grid iteration compressed to ``r_max``
         at the end (:func:`~autorot.dp.exact.solve_exact`; semi-Lagrangian, policy iteration, single
@@ -127,8 +131,8 @@ class SolveSpec:
             raise ValueError(f"scheme = {self.scheme!r}: expected 'semi_lagrangian' or 'mca'")
         if not (isinstance(self.z_power, int | float) and 1.0 <= self.z_power <= 4.0):
             raise ValueError(f"z_power = {self.z_power}: must be in [1, 4]")
-        if self.grid not in ("uniform", "landing"):
-            raise ValueError(f"grid = {self.grid!r}: expected 'uniform' or 'landing'")
+        if self.grid not in GRID_KINDS:
+            raise ValueError(f"grid = {self.grid!r}: expected one of {', '.join(GRID_KINDS)}")
         if self.solver not in ("ft", "exact"):
             raise ValueError(f"solver = {self.solver!r}: expected 'ft' or 'exact'")
         if self.solver == "exact" and (self.scheme != "semi_lagrangian" or self.method != "policy_iteration"
@@ -164,6 +168,10 @@ class SolveSpec:
 # SolveSpec()'s own defaults stay FT-DP's.
 EXACT_SPEC = SolveSpec(solver="exact", grid="landing", levels=(13,), r_max=120, tol=1e-3, iterations_per_level=12,
                        policy_sweeps=20)  # fmt: skip
+# the flare grid (3.0 M nodes at N = 20, from N = 13) for the compiled engine (benchmarks/studies/flare_value.py);
+# its fixed-policy sweeps only read kept steps, so many are cheap
+FLARE_SPEC = SolveSpec(solver="exact", grid="flare", levels=(13, 20), r_max=200, tol=1e-3, iterations_per_level=12,
+                       policy_sweeps=60)  # fmt: skip
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -189,6 +197,8 @@ class ValueFile:
 
 # nodes per dimension of a "landing" grid relative to the heights' N (the 13-10-10-9-7-7 grid at N = 13)
 LANDING_GRID_SHARE = (1.0, 10 / 13, 10 / 13, 9 / 13, 7 / 13, 7 / 13)
+# ... of a "flare" grid (20 -> 20 x 13 x 13 x 11 x 9 x 9 = 3,011,580 nodes)
+FLARE_GRID_SHARE = (1.0, 13 / 20, 13 / 20, 11 / 20, 9 / 20, 9 / 20)
 
 
 def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "uniform") -> Grid:
@@ -202,6 +212,10 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
       theta = +-its limit, q = 0 and +-its limit, the nominal rotor speed), the rest filling the widest gaps
       (:func:`nodes_with_breakpoints`), and never fewer nodes than those. At n = 13 it is planner.md sec. 7's
       573,300-node grid shape.
+    - ``"flare"``: ``round(n * FLARE_GRID_SHARE[k])`` nodes, the landing grid's breakpoints and more where the
+      touchdown is decided (:func:`_flare_breakpoints`: v_x 1.5 and 4.5 m/s, v_z 1 and 3 m/s, theta 0 and
+      +-6 deg, q +-5 deg/s, rotor speed 65, 70 and 75 %); at n = 20 (heights clustered as the landing grid's,
+      6 of them in the last 10 m) it has 3.0 M nodes.
 
     Examples
     --------
@@ -214,16 +228,18 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
     >>> [round(float(v), 2) for v in vx]
     [-5.0, -3.0, 0.0, 3.0, 7.5, 12.0, 16.5, 21.0, 25.5, 30.0]
     """
-    if kind not in ("uniform", "landing"):
-        raise ValueError(f"grid kind = {kind!r}: expected 'uniform' or 'landing'")
+    if kind not in GRID_KINDS:
+        raise ValueError(f"grid kind = {kind!r}: expected one of {', '.join(GRID_KINDS)}")
     s = np.linspace(0.0, 1.0, n)
     nodes = [lo + (hi - lo) * s for lo, hi in zip(problem.lower, problem.upper, strict=True)]
-    if kind == "landing":
+    if kind != "uniform":
         scale = problem.normalize(np.ones(6))
-        for k, pts in _landing_breakpoints(problem).items():
+        points, share = ((_landing_breakpoints(problem), LANDING_GRID_SHARE) if kind == "landing"
+                         else (_flare_breakpoints(problem), FLARE_GRID_SHARE))  # fmt: skip
+        for k, pts in points.items():
             lo, hi, inside = problem.lower[k], problem.upper[k], [b * scale[k] for b in pts]
-            held = 2 + sum(lo < b < hi for b in inside)  # a coarse level holds at least the ends and breakpoints
-            nodes[k] = nodes_with_breakpoints(lo, hi, inside, max(held, round(n * LANDING_GRID_SHARE[k])))
+            held = 2 + len({b for b in inside if lo < b < hi})  # a level holds at least the ends and breakpoints
+            nodes[k] = nodes_with_breakpoints(lo, hi, inside, max(held, round(n * share[k])))
     nodes[0] = problem.lower[0] * (1.0 - s) ** z_power  # the ground (z = 0) is the upper end
     nodes[0][-1] = 0.0
     return Grid(nodes=nodes)
@@ -234,6 +250,15 @@ def _landing_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
     vz, vx, th, q = problem.landing_vz_max, problem.landing_vx_max, problem.landing_theta_max, problem.landing_q_max
     return {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q),
             5: (problem.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
+
+
+def _flare_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
+    """The landing grid's breakpoints and more where the touchdown is decided (SI values)."""
+    land = _landing_breakpoints(problem)
+    deg, nominal = np.pi / 180.0, problem.model.vehicle.rotor_speed_nominal
+    extra = {1: (1.5, 4.5), 2: (1.0, 3.0), 3: (-6.0 * deg, 0.0, 6.0 * deg), 4: (-5.0 * deg, 5.0 * deg),
+             5: (0.65 * nominal, 0.70 * nominal, 0.75 * nominal)}  # fmt: skip
+    return {k: tuple(sorted({*land[k], *extra[k]})) for k in land}
 
 
 def nodes_with_breakpoints(lo: float, hi: float, breakpoints: Sequence[float], n: int) -> np.ndarray:

@@ -67,7 +67,8 @@ from .transform import ValueTransform
 __all__ = ["DEFAULT_ENGINE_CACHE_BYTES", "PRECISIONS", "CompiledSLGrid", "engine_supported", "stencil_bytes"]
 
 FloatArray = NDArray[np.float64]
-DEFAULT_ENGINE_CACHE_BYTES = 8 * 2**30  # kept stencils; the machine this was measured on has 24 GB
+# kept steps: every level of the 3.0 M-node flare grid in single precision (10.2 GB; 24 GB machine measured on)
+DEFAULT_ENGINE_CACHE_BYTES = 10 * 2**30
 PROGRESS_BLOCK = 65536  # nodes per call of the sweep kernel (a progress report after each)
 PRECISIONS = ("auto", "double", "single")
 _UNSET = -2  # base of a stencil not computed yet (-1: the step ends on the ground or a face)

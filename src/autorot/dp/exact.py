@@ -7,8 +7,9 @@ value can instead be iterated exactly on every node (:func:`autorot.dp.fullgrid.
 the same scheme, transform and control search) and compressed once at the end, by TT-SVD to a rank cap
 (:meth:`autorot.ft.FunctionTrain.from_full`): the planner, the files and the multigrid then see a function
 train as from FT-DP, with one approximation instead of one per sweep. Memory grows with N^6, so this is for the
-grids a full sweep can afford (the landing grid of :func:`autorot.io.problem_grid` at N = 13: 573,300 nodes,
-~3 min per Bellman sweep on one core here); FT-DP remains the method for finer grids.
+grids a full sweep can afford (the compiled engine keeps 36-68 bytes per node and candidate control: the landing
+grid of :func:`autorot.io.problem_grid` at N = 13, 573,300 nodes, and the flare grid at N = 20, 3.0 M nodes,
+benchmarks/engine.py); FT-DP remains the method for finer grids.
 
 Checkpoints: after every outer iteration (a Bellman sweep and its fixed-policy sweeps) the callback receives
 the exact iterate as a full-rank train (TT-SVD to round-off), so a resumed solve starts from it unchanged.
@@ -23,6 +24,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..ft import FunctionTrain, Grid
+from ._engine import DEFAULT_ENGINE_CACHE_BYTES
 from .ftsolve import FTIteration, FTResult, FTSettings, FTStatus
 from .fullgrid import IterationRecord, Status, solve_sl_policy_iteration
 from .problem import ControlProblem
@@ -56,6 +58,7 @@ def solve_exact(
     first_iteration: int = 1,
     callback: Callable[[FTIteration, FunctionTrain], None] | None = None,
     sweep_progress: Callable[[int, int], None] | None = None,
+    cache_bytes: int = DEFAULT_ENGINE_CACHE_BYTES,
 ) -> FTResult:
     """Full-grid semi-Lagrangian modified policy iteration, compressed to ``settings.r_max`` at the end.
 
@@ -77,7 +80,9 @@ def solve_exact(
         ``callback(record, iterate)`` once per sweep, after the outer iteration it belongs to has finished,
         with the exact iterate of that outer iteration as a full-rank train.
     sweep_progress : callable, optional
-        ``sweep_progress(done_nodes, total_nodes)`` after each chunk of a Bellman sweep (minutes long).
+        ``sweep_progress(done_nodes, total_nodes)`` after each block of a Bellman sweep.
+    cache_bytes : int
+        The compiled engine's budget for kept steps (:class:`~autorot.dp._engine.CompiledSLGrid`).
 
     Returns
     -------
@@ -122,7 +127,7 @@ def solve_exact(
     res = solve_sl_policy_iteration(problem, grid, settings.scheme, search=settings.search, transform=transform,
                                     tol=tol, max_iterations=max_iterations, policy_sweeps=policy_sweeps,
                                     initial=start, callback=pending.append, on_iterate=on_iterate,
-                                    progress=sweep_progress)  # fmt: skip
+                                    progress=sweep_progress, cache_bytes=cache_bytes)  # fmt: skip
     value = FunctionTrain.from_full(grid, np.asarray(res.stored).reshape(grid.shape), r_max=settings.r_max)
     return FTResult(status=_STATUS[res.status], value=value, history=tuple(history),
                     problem_digest=getattr(problem, "digest", None), wall_time_s=time.perf_counter() - t_start)
