@@ -83,6 +83,18 @@ def test_the_api_refuses_a_solve_that_does_not_fit_before_writing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_the_exact_engine_keeps_steps_only_in_the_memory_left():
+    from autorot.dp import Problem
+    from autorot.dp._engine import DEFAULT_ENGINE_CACHE_BYTES
+    from autorot.io import EXACT_SPEC, solve_budget
+
+    base = EXACT_SPEC.estimate(Problem())  # without kept steps
+    est, cache = solve_budget(Problem(), EXACT_SPEC, max_memory=2**30)
+    assert cache == 2**30 - base.peak_bytes and est.peak_bytes <= 2**30  # the engine's budget is what is left
+    est, cache = solve_budget(Problem(), EXACT_SPEC, max_memory=2**40)
+    assert cache == DEFAULT_ENGINE_CACHE_BYTES and est.peak_bytes > base.peak_bytes  # all 99 candidates kept
+
+
 def test_the_estimate_is_printed_before_a_solve(capsys, tmp_path):
     code, out, err = run(capsys, "solve", "--solver", "ft", "--levels", "3", "--max-rank", "1", "--iterations", "1",
                          "--out", str(tmp_path / "v.npz"), "--no-progress", "--json")  # fmt: skip

@@ -311,8 +311,7 @@ def _problem(vehicle: str):
 
 def _cmd_solve(args: argparse.Namespace) -> None:
     from ._files import OutputPathError, check_output_path
-    from .dp._budget import check_fits
-    from .io import default_cache_dir, solve_to_file
+    from .io import default_cache_dir, solve_budget, solve_to_file
 
     problem = _problem(args.vehicle)
     spec = _solve_spec(args)
@@ -324,8 +323,7 @@ def _cmd_solve(args: argparse.Namespace) -> None:
             out = str(check_output_path(cache / f"value-{problem.digest[:16]}.npz", (".npz",), what="value file"))
         except OSError as exc:
             raise UserError(f"the cache folder {cache} is not writable ({exc}): give --out FILE") from None
-    estimate = spec.estimate(problem)
-    check_fits(estimate, args.max_memory)  # before anything is allocated
+    estimate, _ = solve_budget(problem, spec, args.max_memory)  # refused here if it does not fit
     sys.stderr.write(f"autorot solve: {estimate.describe()}\n")
     bar = None
     if sys.stderr.isatty() and not args.no_progress:
@@ -438,6 +436,8 @@ def _add_solve(sub) -> None:
                                    "memory and time are estimated (on stderr) and a solve that does not fit in the "
                                    "free memory (or --max-memory) is refused.")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    from .io import GRID_KINDS
+
     specs = _solver_specs()
     d, f = specs["exact"], specs["ft"]
 
@@ -468,9 +468,11 @@ def _add_solve(sub) -> None:
     p.add_argument("--estimator", choices=["single", "double"], default=f.estimator,
                    help=f"FT-DP: Bellman minimum on one train or chosen on one and priced on a second (double, "
                         f"twice the work; less biased low) (default {f.estimator})")  # fmt: skip
-    p.add_argument("--grid", choices=["uniform", "landing"], default=None,
+    p.add_argument("--grid", choices=list(GRID_KINDS), default=None,
                    help=f"nodes of each level: LEVELS per dimension, or LEVELS heights and fewer nodes elsewhere, "
-                        f"among them the safe-landing limits (13 -> 13x10x10x9x7x7) ({both('grid')})")  # fmt: skip
+                        f"among them the safe-landing limits (13 -> 13x10x10x9x7x7), or flare: the landing grid "
+                        f"with more nodes where the touchdown is decided (20 -> 20x13x13x11x9x9) "
+                        f"({both('grid')})")  # fmt: skip
     p.add_argument("--policy-sweeps", type=_int_in(0, 1000, "fixed-policy sweeps"), default=None, metavar="N",
                    help=f"fixed-policy sweeps after each Bellman sweep ({both('policy_sweeps')})")
     p.add_argument("--z-power", type=_float_in(1.0, 4.0, ""), default=None, metavar="P",

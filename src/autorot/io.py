@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ._files import atomic_path
-from .dp._budget import SolveEstimate, check_fits, estimate_solve
+from .dp._budget import SolveEstimate, available_memory, check_fits, estimate_solve
+from .dp._engine import DEFAULT_ENGINE_CACHE_BYTES, stencil_bytes
+from .dp.bellman import ControlSearch
 from .dp.exact import solve_exact
 from .dp.ftsolve import FTIteration, FTResult, FTSettings, FTStatus, solve_ft
 from .dp.problem import Problem
@@ -39,6 +41,7 @@ __all__ = [
     "default_value",
     "load_value",
     "save_value",
+    "solve_budget",
     "solve_to_file",
     "write_text_atomic",
 ]
@@ -155,12 +158,14 @@ class SolveSpec:
         """The grid of the level with ``n`` (height) nodes."""
         return problem_grid(problem, n, self.z_power, self.grid)
 
-    def estimate(self, problem: Problem) -> SolveEstimate:
-        """The expected nodes, peak memory and time of this solve (:func:`autorot.dp._budget.estimate_solve`)."""
+    def estimate(self, problem: Problem, cache_bytes: int = 0) -> SolveEstimate:
+        """The expected nodes, peak memory and time of this solve (:func:`autorot.dp._budget.estimate_solve`),
+        with ``cache_bytes`` for the exact engine's kept steps (0: the memory it needs without them)."""
         shapes = [self.level_grid(problem, n).shape for n in self.levels]
         return estimate_solve(shapes, solver=self.solver, r_max=self.r_max,
                               iterations_per_level=self.iterations_per_level, policy_sweeps=self.policy_sweeps,
-                              double=self.estimator == "double")  # fmt: skip
+                              double=self.estimator == "double", kept_bytes_per_node=_kept_bytes_per_node(problem),
+                              cache_bytes=cache_bytes)  # fmt: skip
 
     def semi_lagrangian(self) -> SemiLagrangian | None:
         return SemiLagrangian(dt=self.dt, dt_min=min(0.05, self.dt)) if self.scheme == "semi_lagrangian" else None
@@ -172,6 +177,29 @@ class SolveSpec:
         return FTSettings(r_max=self.r_max, policy_sweeps=self.policy_sweeps, scheme=self.semi_lagrangian(),
                           transform=self.value_transform(), incremental=self.incremental,
                           estimator=self.estimator)  # fmt: skip
+
+
+def _kept_bytes_per_node(problem: Problem) -> float:
+    """Bytes a node of the exact engine's kept steps when every search level is kept (dp/_engine.py, double)."""
+    search = ControlSearch()
+    coarse = search.coarse_controls(np.asarray(problem.control_lower), np.asarray(problem.control_upper)).shape[0]
+    zoom = search.zoom ** np.asarray(problem.control_lower).size
+    return float((coarse + search.zooms * zoom) * stencil_bytes("double") + search.zooms * 4 * 8)
+
+
+def solve_budget(problem: Problem, spec: SolveSpec, max_memory: int | None = None) -> tuple[SolveEstimate, int]:
+    """The estimate of a solve and the exact engine's budget for kept steps, or one
+    :class:`~autorot.dp._budget.SolveTooLargeError` line when even its arrays do not fit ``max_memory`` bytes
+    (default: the memory available now). The engine keeps steps in what is left, up to
+    ``DEFAULT_ENGINE_CACHE_BYTES`` (fewer kept steps: slower sweeps, not a failure)."""
+    base = spec.estimate(problem)
+    check_fits(base, max_memory)
+    if spec.solver != "exact":
+        return base, 0
+    limit = max_memory if max_memory is not None else available_memory()
+    cache = DEFAULT_ENGINE_CACHE_BYTES if limit is None else max(0, min(DEFAULT_ENGINE_CACHE_BYTES,
+                                                                        limit - base.peak_bytes))  # fmt: skip
+    return spec.estimate(problem, cache_bytes=cache), cache
 
 
 # The recipe of the packaged value function and of `autorot solve`'s defaults (README, "The packaged value
@@ -374,7 +402,7 @@ def default_value(
     spec = spec or EXACT_SPEC
     say(f"autorot: no value function for this problem yet; solving it once (levels "
         f"{','.join(map(str, spec.levels))}, rank <= {spec.r_max}) into {cached}")  # fmt: skip
-    say(f"autorot: {spec.estimate(problem).describe()}")
+    say(f"autorot: {solve_budget(problem, spec)[0].describe()}")
     return solve_to_file(problem, cached, spec, progress=lambda rec: say(
         f"  iteration {rec.iteration} ({rec.kind}): relative change {rec.rel_residual:.2e}, "
         f"holdout residual {rec.holdout_residual:.2e}"))  # fmt: skip
@@ -404,9 +432,10 @@ def solve_to_file(
 
     Before anything is allocated or written, :meth:`SolveSpec.estimate` is checked against ``max_memory`` bytes
     (default: the memory available now): a solve that does not fit raises
-    :class:`~autorot.dp._budget.SolveTooLargeError` (a ValueError, one line).
+    :class:`~autorot.dp._budget.SolveTooLargeError` (a ValueError, one line); the exact engine keeps steps in
+    what is left (:func:`solve_budget`).
     """
-    check_fits(spec.estimate(problem), max_memory)
+    _, cache_bytes = solve_budget(problem, spec, max_memory)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = _partial_path(path)
@@ -441,7 +470,7 @@ def solve_to_file(
             result = solve_exact(problem, grid, settings=spec.settings(), tol=spec.tol, max_iterations=left,
                                  policy_sweeps=spec.policy_sweeps, initial=start, level=level,
                                  first_iteration=len(history) + 1, callback=checkpoint,
-                                 sweep_progress=sweep_progress)  # fmt: skip
+                                 sweep_progress=sweep_progress, cache_bytes=cache_bytes)  # fmt: skip
         else:
             result = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=left,
                               settings=spec.settings(), initial=start, level=level,

@@ -34,17 +34,21 @@ __all__ = [
 ]
 
 # --- the exact full-grid solver (dp/exact.py, dp/fullgrid.py: solve_sl_policy_iteration) -----------------------
-# Peak memory = fixed + per node. Per node: the node table built at once (multi-indices and points, int64 and
-# float64 x 6: a transient peak of 144 B/node measured by tracemalloc at the landing grid's N = 10 and 13, equal
-# to 0.01 %), after which 88 B/node stay (points, values, controls, iterate) and the checkpoint's full-rank train
-# and file copy come on top: 150 B/node. Fixed: the operators' chunk temporaries (DEFAULT_CHUNK nodes x ~100
-# control candidates), ~110 MB of peak resident memory above the process's at N = 7, 8 and 10
+# Peak memory = fixed + per node + the compiled engine's kept steps (dp/_engine.py: the candidates' stencils,
+# stencil_bytes each, whole search levels kept while they fit its cache_bytes budget; estimate_solve takes the
+# per-node need and the budget). The per-node and fixed shares were measured with the numpy sweeps, before the
+# compiled engine. Per node: the node table built at once (multi-indices and points, int64 and float64 x 6: a
+# transient peak of 144 B/node measured by tracemalloc at the landing grid's N = 10 and 13, equal to 0.01 %),
+# after which 88 B/node stay (points, values, controls, iterate) and the checkpoint's full-rank train and file
+# copy come on top: 150 B/node. Fixed: the operators' chunk temporaries (DEFAULT_CHUNK nodes x ~100 control
+# candidates), ~110 MB of peak resident memory above the process's at N = 7, 8 and 10
 # (benchmarks/solve_budget.py: 107, 109 and 115 MB for 17,500, 34,560 and 112,000 nodes).
 EXACT_BYTES_PER_NODE = 150
 EXACT_FIXED_BYTES = 110 * 2**20
-# Bellman sweep, nodes per second (one core): benchmarks/solve_budget.py measured 1,300-2,050 at N = 8 and 10 on
-# a shared 2-core machine; a Bellman sweep at N = 13 took ~3 min (3,200 nodes/s) on a quiet one. A fixed-policy
-# sweep: ~220,000 nodes/s (the same runs).
+# Bellman sweep, nodes per second (one core), of the numpy sweeps (the compiled engine's first sweep computes the
+# kept steps and later ones read them, faster: this overstates their time until it is measured again):
+# benchmarks/solve_budget.py measured 1,300-2,050 at N = 8 and 10 on a shared 2-core machine; a Bellman sweep at
+# N = 13 took ~3 min (3,200 nodes/s) on a quiet one. A fixed-policy sweep: ~220,000 nodes/s (the same runs).
 EXACT_BELLMAN_NODES_PER_S = 2_000.0
 EXACT_POLICY_NODES_PER_S = 200_000.0
 
@@ -140,10 +144,14 @@ def estimate_solve(
     iterations_per_level: int,
     policy_sweeps: int,
     double: bool = False,
+    kept_bytes_per_node: float = 0.0,
+    cache_bytes: int = 0,
 ) -> SolveEstimate:
     """The estimate for a multilevel solve on grids of ``shapes`` (coarse to fine), at most
     ``iterations_per_level`` iterations per level (the exact solver's: Bellman sweeps, each followed by up to
     ``policy_sweeps`` fixed-policy sweeps). ``double``: FT-DP's double estimator (twice the work).
+    ``kept_bytes_per_node``, ``cache_bytes``: the exact engine's kept steps, bytes a node if all are kept, and
+    its budget for them (the estimate counts ``min(cache_bytes, kept_bytes_per_node x nodes)``).
 
     >>> e = estimate_solve([(13, 10, 10, 9, 7, 7)], solver="exact", r_max=120, iterations_per_level=12,
     ...                    policy_sweeps=20)
@@ -157,7 +165,8 @@ def estimate_solve(
         raise ValueError("no levels to estimate")
     sizes = [math.prod(s) for s in shapes]
     if solver == "exact":
-        peak = EXACT_FIXED_BYTES + EXACT_BYTES_PER_NODE * max(sizes)
+        kept = min(cache_bytes, kept_bytes_per_node * max(sizes))
+        peak = EXACT_FIXED_BYTES + EXACT_BYTES_PER_NODE * max(sizes) + kept
         evaluations = iterations_per_level * sum(sizes)
         seconds = evaluations / EXACT_BELLMAN_NODES_PER_S
         seconds += iterations_per_level * policy_sweeps * sum(sizes) / EXACT_POLICY_NODES_PER_S
