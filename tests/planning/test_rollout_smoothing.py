@@ -38,7 +38,7 @@ def test_time_limit_and_box_exit_are_reported():
     lo = np.array([-120.0, 19.9, -5.0, -0.6, -0.5, 0.0])
     hi = np.array([0.0, 30.0, 25.0, 0.6, 0.5, 100.0])
     r = rollout(x0, lambda x: u + np.radians([0.0, -3.0]), P, box=(lo, hi))
-    assert r.termination is Termination.LEFT_BOX and ("VX" in r.message or "THETA" in r.message)
+    assert r.termination is Termination.LEFT_BOX and ("v_x = " in r.message or "theta = " in r.message)
 
 
 def _feedback(x):
