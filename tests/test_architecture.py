@@ -1,6 +1,9 @@
 """Layering of design.md (imports only point down) and the curated public API."""
 
 import ast
+import inspect
+import subprocess
+import sys
 from pathlib import Path
 
 import autorot
@@ -20,6 +23,7 @@ ALLOWED = {
     "io": {"dp", "ft", "model", "planning", "vehicle", "analysis"},
     "plotting": {"planning", "dp", "model", "sim6dof", "tracking", "analysis", "vehicle", "io"},
     "cli": None,  # the top: may import anything
+    "_api": None,  # the top-level API's wrappers, beside the CLI
 }
 THIRD_PARTY_HOME = {
     "casadi": {"baselines"},
@@ -70,10 +74,39 @@ def test_imports_point_down():
     assert not bad, bad
 
 
+PUBLIC_API = {
+    # the commands' functions (autorot._api) and where the work is done: each wrapper calls one library function
+    "load_value": "autorot._api", "solve": "autorot._api", "plan": "autorot._api", "compare": "autorot._api",
+    "track": "autorot._api", "simulate": "autorot._api", "hv_diagram": "autorot._api", "sweep": "autorot._api",
+    # the 3-DOF model and the vehicle
+    "Vehicle": "autorot.vehicle", "VehicleError": "autorot.vehicle", "load_vehicle": "autorot.vehicle",
+    "ModelParams": "autorot.model._params", "ModelOptions": "autorot.model._params", "rhs": "autorot.model.longitudinal",
+    "trim_level": "autorot.model.trim", "trim_autorotation": "autorot.model.trim", "TrimResult": "autorot.model.trim",
+    "State": "autorot.model.longitudinal", "Control": "autorot.model.longitudinal",
+}  # fmt: skip
+
+
 def test_public_api_is_pinned():
-    assert sorted(autorot.__all__) == sorted(
-        ["Vehicle", "VehicleError", "load_vehicle", "ModelParams", "ModelOptions", "rhs", "trim_level",
-         "trim_autorotation", "TrimResult", "State", "Control"]
-    )  # fmt: skip
-    for name in autorot.__all__:
-        assert getattr(autorot, name) is not None
+    assert sorted(autorot.__all__) == sorted(PUBLIC_API)
+    # each name is the object defined in its home module (a re-export, not a copy or a placeholder)
+    wrong = {name: getattr(autorot, name).__module__ for name in autorot.__all__
+             if getattr(autorot, name).__module__ != PUBLIC_API[name]}  # fmt: skip
+    assert not wrong, wrong
+
+
+def test_help_lists_the_commands_functions():
+    """``help(autorot)`` shows the module docstring: every function of the top-level API is named there, and
+    each has a numpydoc docstring with Parameters (or none to take) and Returns."""
+    doc = autorot.__doc__
+    for name in ("load_value", "solve", "plan", "compare", "track", "simulate", "hv_diagram", "sweep"):
+        assert f":func:`{name}`" in doc, name
+        fn_doc = inspect.getdoc(getattr(autorot, name))
+        assert "Returns\n-------" in fn_doc and "Parameters\n----------" in fn_doc, name
+
+
+def test_import_needs_no_optional_dependency():
+    """``import autorot`` (and the API's names) load none of the extras: the core installs and runs without them."""
+    code = ("import sys, autorot; autorot.plan, autorot.compare, autorot.sweep; "
+            "print(sorted(m for m in ('casadi', 'matplotlib', 'dask', 'distributed', 'xarray') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
