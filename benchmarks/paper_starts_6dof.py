@@ -1,0 +1,62 @@
+"""The paper's 8 starts flown on the 6-DOF model: under the value function's feedback and/or by the ADRC tracker.
+
+For each start (the seven paper cases and the 6-DOF start of eq 30; ``autorot.planning.cases``): the 6-DOF model
+from its power-on level trim at the start's height and speed (the rotor at the start's speed: 95 / 90 % in 6b /
+6c), engine failure at t = 0, then either the value function's greedy policy as feedback
+(``autorot.track(..., feedback=True)``, what ``autorot track --case C --feedback`` flies) or its plan tracked by
+the ADRC tracker (``autorot.track(...)``, ``autorot track --case C``). The verdict: eq 28, |phi| <= 10 deg and the
+rotor never below ``--rotor-floor`` (default 60 %, the planning box). One 6-DOF flight takes 10-30 s here.
+
+Run: python benchmarks/paper_starts_6dof.py [--value FILE] [--flights feedback,tracker] [--cases 1,...]
+     [--rotor-floor 60] [--out FILE]   (prints a table; writes benchmarks/results/paper_starts_6dof.json)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import autorot
+from autorot.planning.cases import CASES
+
+FLIGHTS = ("feedback", "tracker")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
+    ap.add_argument("--flights", default="feedback", help="comma-separated, of: feedback, tracker (default feedback)")
+    ap.add_argument("--cases", default=",".join(CASES), help=f"comma-separated paper starts (default {','.join(CASES)})")
+    ap.add_argument("--rotor-floor", type=float, default=60.0, help="verdict's rotor floor, %% (default 60)")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "paper_starts_6dof.json"))
+    args = ap.parse_args()
+    flights = args.flights.split(",")
+    bad = [f for f in flights if f not in FLIGHTS] + [c for c in args.cases.split(",") if c not in CASES]
+    if bad:
+        ap.error(f"unknown flights or cases: {', '.join(bad)}")
+    value = autorot.load_value(args.value)
+    rows = []
+    print(f"{'case':>5} {'flight':>9} {'verdict':>7} {'v_z':>5} {'v_xb':>5} {'theta':>6} {'min rotor':>9} {'wall':>6}")
+    for case in args.cases.split(","):
+        for flight in flights:
+            t0 = time.perf_counter()
+            r = autorot.track(case, value, feedback=flight == "feedback", rotor_floor=args.rotor_floor / 100.0)
+            d = {"case": case, "flight": flight, **r.to_dict(), "benchmark_wall_s": time.perf_counter() - t0}
+            d.pop("feedback", None)
+            rows.append(d)
+            td = d["touchdown"]
+            where = "   no touchdown    " if td is None else (f"{td['vz_mps']:5.2f} {td['vxb_mps']:5.2f} "
+                                                             f"{td['theta_deg']:6.1f}")  # fmt: skip
+            print(f"{case:>5} {flight:>9} {'safe' if d['landed_safely'] else 'UNSAFE':>7} {where} "
+                  f"{d['min_rotor_pct']:8.1f} % {d['benchmark_wall_s']:5.0f}s", flush=True)  # fmt: skip
+    summary = {f: sum(r["landed_safely"] for r in rows if r["flight"] == f) for f in flights}
+    print("safe: " + ", ".join(f"{f} {n} of {len(args.cases.split(','))}" for f, n in summary.items()))
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps({"rotor_floor_pct": args.rotor_floor, "safe": summary, "rows": rows},
+                                         indent=1, default=float) + "\n")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
