@@ -28,7 +28,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--value", help="value-function file (default: the cached one, else the packaged one)")
     ap.add_argument("--flights", default="feedback", help="comma-separated, of: feedback, tracker (default feedback)")
-    ap.add_argument("--cases", default=",".join(CASES), help=f"comma-separated paper starts (default {','.join(CASES)})")
+    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated paper starts (default: all 8)")
     ap.add_argument("--rotor-floor", type=float, default=60.0, help="verdict's rotor floor, %% (default 60)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "paper_starts_6dof.json"))
     args = ap.parse_args()

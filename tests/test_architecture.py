@@ -80,7 +80,8 @@ PUBLIC_API = {
     "track": "autorot._api", "simulate": "autorot._api", "hv_diagram": "autorot._api", "sweep": "autorot._api",
     # the 3-DOF model and the vehicle
     "Vehicle": "autorot.vehicle", "VehicleError": "autorot.vehicle", "load_vehicle": "autorot.vehicle",
-    "ModelParams": "autorot.model._params", "ModelOptions": "autorot.model._params", "rhs": "autorot.model.longitudinal",
+    "ModelParams": "autorot.model._params", "ModelOptions": "autorot.model._params",
+    "rhs": "autorot.model.longitudinal",
     "trim_level": "autorot.model.trim", "trim_autorotation": "autorot.model.trim", "TrimResult": "autorot.model.trim",
     "State": "autorot.model.longitudinal", "Control": "autorot.model.longitudinal",
 }  # fmt: skip

@@ -102,7 +102,8 @@ def test_autorot_commands_parse(page):
             build_parser().parse_args(argv)  # raises (UserError) on an unknown option or a bad value
         else:
             given = {a.split("=")[0] for a in argv[1:] if a.startswith("--")}
-            assert given <= _options(argv[0]), f"{page.name}: {cmd}: unknown options {sorted(given - _options(argv[0]))}"
+            unknown = given - _options(argv[0])
+            assert not unknown, f"{page.name}: {cmd}: unknown options {sorted(unknown)}"
 
 
 @cache

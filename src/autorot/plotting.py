@@ -83,7 +83,7 @@ def plot_sim6dof(result, path=None, *, title=None):
     a = ax[1, 0]
     a.plot(t, col["rotor_pct"], "k-", label="hub (tachometer)")
     a.plot(t, 100.0 * hist.blade_speed_fraction, "C1--", label="blades (mean)")
-    a.axhline(75.0, color="0.6", lw=0.8, ls=":")
+    a.axhline(75.0, color="0.6", lw=0.8, ls=":", label="75 % (paper sec. 5.2)")
     a.set_ylabel(r"rotor speed (% $\Omega_0$)")
     a.legend(fontsize=8)
     a = ax[1, 1]
@@ -120,48 +120,85 @@ def plot_sim6dof(result, path=None, *, title=None):
     return fig
 
 
-def plot_plans(results, path=None, *, labels=None, title=None):
-    """The paper's Fig. 4 / Fig. 6 layout for one or more planned landings (``PlanResult``): descent rate,
-    forward speed, height and rotor speed against time, with the safe-landing limits."""
+def _landing_limits(problem=None) -> dict[str, float]:
+    """The limits a landing figure draws, from ``problem`` (default ``Problem()``): eq 28's v_z and v_x at
+    touchdown, m/s, and the box's rotor-speed floor, % of the nominal speed."""
+    from .dp import Problem
+
+    problem = Problem() if problem is None else problem
+    return {"vz": problem.landing_vz_max, "vx": problem.landing_vx_max,
+            "rotor_pct": 100.0 * problem.rotor_speed_range[0]}  # fmt: skip
+
+
+def _floor_line(ax, rotor_pct: float) -> None:
+    ax.axhline(rotor_pct, color="C3", ls="--", lw=0.9, label=f"rotor floor {rotor_pct:g} %")
+
+
+def plot_plans(results, path=None, *, labels=None, title=None, source=None, problem=None):
+    """The paper's Fig. 4 / Fig. 6 layout for one or more planned landings (``PlanResult``), with the controls.
+
+    Panels (3 x 2, against time after the engine failure): descent rate and forward speed with eq 28's touchdown
+    limits (dotted), height, rotor speed with the box's rotor-speed floor (dashed; a plan is valid only above it),
+    collective and longitudinal cyclic (the controls held over each 0.05 s step). ``source`` names the value
+    function in the default title (e.g. "exact DP value", "FT-DP value"; default: no name); ``problem`` gives the
+    limits (default ``Problem()``). Saves atomically when ``path`` is given; returns the figure.
+    """
+    import numpy as np
+
     plt = _pyplot()
-    fig, ax = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    lim = _landing_limits(problem)
+    fig, ax = plt.subplots(3, 2, figsize=(10, 9.5), sharex=True, constrained_layout=True)
     labels = labels or [f"plan {i + 1}" for i in range(len(results))]
-    for res, lab in zip(results, labels, strict=True):
-        tr = res.trajectory
+    for k, (res, lab) in enumerate(zip(results, labels, strict=True)):
+        tr, c = res.trajectory, f"C{k}"
         verdict = "safe" if res.landed_safely else "unsafe"
-        ax[0, 0].plot(tr.t, tr.x[:, 2], label=f"{lab} ({verdict})")
-        ax[0, 1].plot(tr.t, tr.x[:, 1], label=lab)
-        ax[1, 0].plot(tr.t, -tr.x[:, 0], label=lab)
-        ax[1, 1].plot(tr.t, 100.0 * tr.x[:, 5] / res.rotor_speed_nominal, label=lab)
-    ax[0, 0].axhline(2.0, color="0.5", ls=":", lw=0.8)
-    ax[0, 1].axhline(3.0, color="0.5", ls=":", lw=0.8)
-    ax[0, 1].axhline(-3.0, color="0.5", ls=":", lw=0.8)
-    for a, lab in zip(ax.flat, ("descent rate $v_z$ (m/s)", "forward speed $v_x$ (m/s)", "height (m)",
-                                r"rotor speed (% $\Omega_0$)"), strict=True):  # fmt: skip
+        ax[0, 0].plot(tr.t, tr.x[:, 2], c, label=f"{lab} ({verdict})")
+        ax[0, 1].plot(tr.t, tr.x[:, 1], c, label=lab)
+        ax[1, 0].plot(tr.t, -tr.x[:, 0], c, label=lab)
+        ax[1, 1].plot(tr.t, 100.0 * tr.x[:, 5] / res.rotor_speed_nominal, c, label=lab)
+        if len(tr.u):
+            u = np.degrees(np.vstack([tr.u, tr.u[-1:]]))  # held from t_i to t_{i+1}: a step plot
+            ax[2, 0].step(tr.t, u[:, 0], c, where="post", lw=1.0, label=lab)
+            ax[2, 1].step(tr.t, u[:, 1], c, where="post", lw=1.0, label=lab)
+    ax[0, 0].axhline(lim["vz"], color="0.5", ls=":", lw=0.9, label=f"touchdown limit {lim['vz']:g} m/s")
+    for v in (lim["vx"], -lim["vx"]):
+        label = f"touchdown limit +-{lim['vx']:g} m/s" if v > 0 else None
+        ax[0, 1].axhline(v, color="0.5", ls=":", lw=0.9, label=label)
+    _floor_line(ax[1, 1], lim["rotor_pct"])
+    ylabels = ("descent rate $v_z$ (m/s)", "forward speed $v_x$ (m/s)", "height (m)", r"rotor speed (% $\Omega_0$)",
+               r"collective $\theta_0$ (deg)", r"longitudinal cyclic $\theta_{1s}$ (deg)")  # fmt: skip
+    for a, lab in zip(ax.flat, ylabels, strict=True):
         a.set_ylabel(lab)
-        a.set_xlabel("time after engine failure (s)")
         a.grid(alpha=0.3)
+    for a in ax[2]:
+        a.set_xlabel("time after engine failure (s)")
     ax[0, 0].legend(fontsize=8)
-    fig.suptitle(title or "FT-DP landing trajectories (dotted: safe-landing limits)")
+    ax[0, 1].legend(fontsize=8)
+    ax[1, 1].legend(fontsize=8)
+    what = f"planned from the {source}" if source else "planned from the value function"
+    fig.suptitle(title or f"Landing trajectories {what}")
     if path is not None:
         save_figure(fig, path)
     return fig
 
 
-def plot_compare(comparison, path=None, *, label=None, title=None):
-    """The paper's Fig. 5: FT-DP against the direct method from one initial state (a ``Comparison`` of
-    :func:`autorot.analysis.compare.compare`).
+def plot_compare(comparison, path=None, *, label=None, title=None, source=None, problem=None):
+    """The paper's Fig. 5: the value function's plan against the direct method from one initial state (a
+    ``Comparison`` of :func:`autorot.analysis.compare.compare`).
 
     Panels (2 x 2, against time after the engine failure): descent rate, forward speed, height and rotor speed.
-    Solid: the FT-DP rollout; dashed: the direct solution's controls flown on the model (its certificate), with
-    the NLP's nodes as dots; dotted: the safe-landing limits. Saves atomically (:func:`save_figure`) when
-    ``path`` is given; returns the figure.
+    Solid: the planner's rollout; dashed: the direct solution's controls flown on the model (its certificate),
+    with the NLP's nodes as dots; dotted: eq 28's touchdown limits; dashed red: the box's rotor-speed floor.
+    ``source`` names the value function (default "DP plan"; e.g. "FT-DP plan" for an FT-DP value). Saves
+    atomically (:func:`save_figure`) when ``path`` is given; returns the figure.
     """
     plt = _pyplot()
     ft, direct = comparison.ftdp, comparison.direct
     om0 = ft.rotor_speed_nominal
     fly, nodes = direct.certificate.trajectory, direct.trajectory
-    ft_tag = f"FT-DP ({'safe' if ft.landed_safely else 'unsafe'}, J {comparison.ftdp_cost:.0f})"
+    name = source or "DP plan"
+    lim = _landing_limits(problem)
+    ft_tag = f"{name} ({'safe' if ft.landed_safely else 'unsafe'}, J {comparison.ftdp_cost:.0f})"
     d_tag = f"direct {direct.solver} ({'safe' if direct.landed_safely else 'unsafe'}, J {comparison.direct_cost:.0f})"
     fig, ax = plt.subplots(2, 2, figsize=(10, 7), sharex=True, constrained_layout=True)
     panels = (
@@ -176,16 +213,18 @@ def plot_compare(comparison, path=None, *, label=None, title=None):
         a.plot(nodes.t, f(nodes.x), "C3.", ms=4, label="direct: NLP nodes")
         a.set_ylabel(ylabel)
         a.grid(alpha=0.3)
-    ax[0, 0].axhline(2.0, color="0.5", ls=":", lw=0.8)
-    for v in (3.0, -3.0):
+    ax[0, 0].axhline(lim["vz"], color="0.5", ls=":", lw=0.8)
+    for v in (lim["vx"], -lim["vx"]):
         ax[0, 1].axhline(v, color="0.5", ls=":", lw=0.8)
+    _floor_line(ax[1, 1], lim["rotor_pct"])
+    ax[1, 1].legend(fontsize=8)
     for a in ax[1]:
         a.set_xlabel("time after engine failure (s)")
     ax[0, 0].legend(fontsize=8)
     speed = comparison.speedup
     fig.suptitle(
         title
-        or f"FT-DP vs direct method{f' ({label})' if label else ''}: plan {ft.plan_time_s:.2f} s, "
+        or f"{name} vs direct method{f' ({label})' if label else ''}: plan {ft.plan_time_s:.2f} s, "
         f"direct solve {direct.solve_time_s:.2f} s (set-up {direct.setup_time_s:.1f} s)"
         + (f", speed-up {speed:.1f}x" if speed is not None else "")
     )
@@ -214,19 +253,22 @@ def plot_convergence(histories, path=None, *, labels=None):
     return fig
 
 
-def plot_tracking(result, path=None, *, title=None):
+def plot_tracking(result, path=None, *, title=None, rotor_floor_pct=60.0):
     """The paper's Fig. 7 for a tracked 6-DOF landing (a ``TrackResult`` of :func:`autorot.tracking.tracker.track`).
 
     Panels (2 x 2, edge units, against time after the engine failure): Euler angles, rotor speed, body
     velocities, height of the lowest wheel. Black: the 6-DOF simulation; red: the references the controller
     tracks (height and the heading/attitude and body-velocity references); blue: the part flown after the
-    reset to the slow-landing mode. Saves atomically (:func:`save_figure`) when ``path`` is given.
+    reset to the slow-landing mode; dashed red: the verdict's rotor-speed floor. Saves atomically
+    (:func:`save_figure`) when ``path`` is given.
 
     Parameters
     ----------
     result : TrackResult
     path : path-like, optional
     title : str, optional
+    rotor_floor_pct : float
+        The safe-landing verdict's rotor floor, % of the nominal speed (default 60, ``SafeLandingLimits``).
 
     Returns
     -------
@@ -267,7 +309,7 @@ def plot_tracking(result, path=None, *, title=None):
     a.legend(fontsize=7, ncol=2)
     a = ax[0, 1]
     draw(a, t, 100.0 * hist.rotor_fraction, after)
-    a.axhline(75.0, color="0.6", lw=0.8, ls=":")
+    _floor_line(a, rotor_floor_pct)
     a.set_ylabel(r"rotor speed (% $\Omega_0$)")
     a.legend(fontsize=7)
     a = ax[1, 0]
@@ -310,7 +352,7 @@ def plot_tracking(result, path=None, *, title=None):
     return fig
 
 
-def plot_hv(result, path=None, *, title=None, planner="FT-DP plan"):
+def plot_hv(result, path=None, *, title=None, planner="value-function plan"):
     """The H-V chart of an :class:`~autorot.analysis.hv.HVResult`, as in a flight manual: height against speed,
     the avoid region shaded between the low and high boundaries, the coarse-grid verdicts as dots.
 
