@@ -249,6 +249,7 @@ def track(
     feedback: bool = False,
     reference: str = "ftdp",
     replan_rate_hz: float | None = None,
+    direct_options: DirectOptions | None = None,
     gains: TrackerGains | None = None,
     rotor_floor: float = 0.60,
 ) -> FlyResult | FeedbackResult:
@@ -271,6 +272,9 @@ def track(
         Tracker only: the value function's plan or the direct method's (needs CasADi).
     replan_rate_hz : float, optional
         Tracker only, ``reference="ftdp"``: replan from the current 6-DOF state at this rate, Hz.
+    direct_options : DirectOptions, optional
+        ``reference="direct"``: the direct method's options (default ``DirectOptions()``, the problem as
+        specified; ``DirectOptions.for_6dof()`` is ``autorot track --preset 6dof``).
     gains : TrackerGains, optional
         Tracker gains (default: the packaged set, ``autorot/tracking/gains.toml``).
     rotor_floor : float
@@ -290,9 +294,9 @@ def track(
     x = check_initial_state(_state(x0, problem), problem)
     limits = SafeLandingLimits(rotor=rotor_floor)
     if feedback:
-        if reference != "ftdp" or replan_rate_hz is not None:
-            raise ValueError("feedback=True flies the value function itself: reference and replan_rate_hz do not "
-                             "apply")  # fmt: skip
+        if reference != "ftdp" or replan_rate_hz is not None or direct_options is not None:
+            raise ValueError("feedback=True flies the value function itself: reference, replan_rate_hz and "
+                             "direct_options do not apply")  # fmt: skip
         from .tracking.feedback import fly_feedback
 
         vehicle = problem.model.vehicle
@@ -300,9 +304,16 @@ def track(
                             safe=limits, rotor_fraction=float(x[5]) / vehicle.rotor_speed_nominal)  # fmt: skip
     from .analysis.fly import plan_and_track
 
+    if direct_options is not None and reference != "direct":
+        raise ValueError("direct_options are for reference='direct'")
+    solver = None
+    if direct_options is not None:
+        from .baselines.direct import DirectSolver
+
+        solver = DirectSolver(problem, direct_options)
     policy = _policy(value, problem) if reference == "ftdp" else None
-    return plan_and_track(x, problem, reference=reference, value=policy, gains=gains, replan_rate_hz=replan_rate_hz,
-                          safe=limits)  # fmt: skip
+    return plan_and_track(x, problem, reference=reference, value=policy, direct_solver=solver, gains=gains,
+                          replan_rate_hz=replan_rate_hz, safe=limits)  # fmt: skip
 
 
 def simulate(
