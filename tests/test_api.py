@@ -65,7 +65,7 @@ def test_simulate_is_the_open_loop_run(vehicle):
 
 def test_hv_diagram_on_a_tiny_grid(value):
     # the packaged value's greedy diagram (benchmarks/results/hv.json) has no avoid band above 76 m at 30 m/s:
-    # both entries there are safe, and the H-V shape puts the hover entry's band higher than the fast one's
+    # both entries there are safe
     from autorot.analysis.hv import Verdict
 
     r = autorot.hv_diagram(value, speeds=[0.0, 30.0], heights=[100.0, 115.0], tol_m=10.0, search="none")
