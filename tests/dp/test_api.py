@@ -11,7 +11,10 @@ def test_public_api_is_pinned():
          "solve_value_iteration", "transitions"]
     )  # fmt: skip
     for name in dp.__all__:
-        assert getattr(dp, name) is not None
+        obj = getattr(dp, name)  # raises if a listed name is missing
+        # defined in autorot (not a re-exported third-party object) and documented (design.md rule 7)
+        assert obj.__module__.startswith("autorot."), (name, obj.__module__)
+        assert obj.__doc__ and obj.__doc__.strip(), name
 
 
 def test_status_messages_say_what_to_do():

@@ -8,7 +8,7 @@ import pytest
 from autorot.dp import ControlSearch, Problem
 from autorot.dp.ftsolve import FTSettings, solve_ft
 from autorot.dp.semilag import CONTINUE, FACE, GROUND, SemiLagrangian, sl_bellman, sl_fixed_policy, sl_step
-from autorot.dp.toys import DoubleIntegrator, LinearQuadratic1D, MinimumTime1D
+from autorot.dp.toys import DoubleIntegrator, MinimumTime1D
 from autorot.dp.transform import TransformedValue, ValueTransform
 from autorot.ft import Grid
 
@@ -65,13 +65,24 @@ def test_a_face_crossing_is_an_exit_when_absorbing_and_a_projection_when_clamped
     assert st.event[0, 0] == CONTINUE and st.end[0, 0, 1] == 1.0 and st.duration[0, 0] == 0.25
 
 
-def test_heun_step_is_exact_to_second_order_on_a_linear_system():
-    # dx = -x (via a 1-D problem): Heun gives x (1 - dt + dt^2 / 2)
-    p = LinearQuadratic1D()
-    x = np.array([[[0.5]]])
-    u = -x  # the drift of this toy is u itself: a constant control, so Heun is exact
-    st = sl_step(p, x, u, SemiLagrangian(dt=0.2, dt_min=0.2))
-    assert st.end[0, 0, 0] == pytest.approx(0.5 - 0.2 * 0.5, abs=1e-15)
+def test_heun_step_on_a_linear_drift_is_the_second_order_taylor_polynomial():
+    # dx/dt = -x: Heun's step is x (1 - dt + dt^2/2) exactly, Euler's x (1 - dt); they differ by x dt^2/2 = 0.01
+    class Decay(ConstantDrift):
+        lower, upper = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
+        absorbing_face = None
+
+        def drift(self, xn, un):
+            return -np.asarray(xn, float) + 0.0 * np.asarray(un, float)
+
+    p, x, u, dt = Decay("clamped"), np.array([[[0.5, -2.0]]]), np.zeros((1, 1, 1)), 0.2
+    heun = sl_step(p, x, u, SemiLagrangian(dt=dt, dt_min=dt)).end[0, 0]
+    euler = sl_step(p, x, u, SemiLagrangian(dt=dt, dt_min=dt, integrator="euler")).end[0, 0]
+    np.testing.assert_allclose(heun, x[0, 0] * (1 - dt + dt * dt / 2), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(euler, x[0, 0] * (1 - dt), rtol=0, atol=1e-15)
+    # local error against the exact flow e^{-dt}: dt^3/6 for Heun, dt^2/2 for Euler
+    exact = x[0, 0] * math.exp(-dt)
+    assert np.abs(heun - exact) == pytest.approx(np.abs(x[0, 0]) * dt**3 / 6, rel=0.06)  # next term: -dt/4
+    assert np.abs(euler - exact) == pytest.approx(np.abs(x[0, 0]) * dt**2 / 2, rel=0.15)  # next term: -dt/3
 
 
 def test_heun_integrates_a_rotation_to_second_order():

@@ -14,7 +14,10 @@ def test_public_api_is_pinned():
          "initial_state", "load_naca0012", "lowest_wheel_height", "run_open_loop", "trim_level_flight"]
     )  # fmt: skip
     for name in s6.__all__:
-        assert getattr(s6, name) is not None
+        obj = getattr(s6, name)  # raises if a listed name is missing
+        # defined in autorot (not a re-exported third-party object) and documented (design.md rule 7)
+        assert obj.__module__.startswith("autorot."), (name, obj.__module__)
+        assert obj.__doc__ and obj.__doc__.strip(), name
 
 
 def test_sixdof_vehicle_fields_have_sources():
