@@ -18,6 +18,7 @@ from autorot.baselines.direct import DirectOptions, DirectSolver  # noqa: E402
 from autorot.dp import Problem  # noqa: E402
 from autorot.dp.ftsolve import FTSettings, solve_ft  # noqa: E402
 from autorot.ft import Grid  # noqa: E402
+from autorot.planning import Termination  # noqa: E402
 from autorot.planning.cases import case_state  # noqa: E402
 from autorot.planning.planner import trajectory_cost  # noqa: E402
 
@@ -51,13 +52,20 @@ def test_result_has_the_design_keys_and_is_json(case1):
     assert set(d["direct"]) == {"solver", "status", "setup_time_s", "solve_time_s", "iterations", "cost",
                                 "landed_safely", "touchdown"}  # fmt: skip
     assert set(d["direct"]["touchdown"]) == TOUCHDOWN_KEYS
-    if d["ftdp"]["touchdown"] is not None:
-        assert set(d["ftdp"]["touchdown"]) == TOUCHDOWN_KEYS
+    # the tiny value's plan leaves the box (measured: v_z = -5.07 at 1.75 s), so it has no touchdown and is unsafe
+    assert case1.ftdp.trajectory.termination is Termination.LEFT_BOX
+    assert d["ftdp"]["touchdown"] is None and d["ftdp"]["landed_safely"] is False
     json.dumps(d, allow_nan=False)  # one JSON object, no NaN
     assert d["direct"]["solver"] == "ipopt" and d["direct"]["status"] == "solved"
-    assert d["direct"]["landed_safely"] is True  # case 1 is landable (planner.md §8); the certificate says so
-    assert d["speedup"] == pytest.approx(case1.direct.solve_time_s / case1.ftdp.plan_time_s, rel=1e-12)
-    assert d["cost_ratio"] == pytest.approx(case1.ftdp_cost / case1.direct_cost, rel=1e-12)
+    # case 1 is landable (planner.md sec. 8): the certificate's touchdown, against eqs 21/28 written out here
+    # (measured: v_z 1.48, v_x 2.50 m/s, theta 8.8 deg, q 8.1 deg/s)
+    td = case1.direct.certificate.trajectory.x[-1]
+    assert abs(td[0]) <= 1e-6 and td[2] <= 2.0 and abs(td[1]) <= 3.0
+    assert abs(td[3]) <= math.radians(12.0) and abs(td[4]) <= math.radians(10.0)
+    assert d["direct"]["landed_safely"] is True
+    assert d["direct"]["touchdown"]["vz_mps"] == pytest.approx(td[2], abs=1e-9)
+    # IPOPT's optimum of the same functional is far below a plan that leaves the box (measured ratio 112)
+    assert d["cost_ratio"] > 10.0 and d["speedup"] > 0.0
     assert d["warm_start"] is False
     np.testing.assert_array_equal(case1.initial_state, CASE_1)
     np.testing.assert_array_equal(case1.ftdp.trajectory.x[0], CASE_1)

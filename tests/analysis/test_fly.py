@@ -3,8 +3,9 @@
 The FT-DP path uses a tiny value function (5 nodes per dimension, rank 3, 3 sweeps: ~1 s) whose plan is not
 expected to land; what is tested is that its trajectory and verdict are the planner's own. The closed-loop flight
 (slow: direct solve ~4 s, 6-DOF trim ~2 s, ~6 s of flight ~1 s) flies the direct method's reference of the paper's
-6-DOF case. It does NOT land safely with the current tracker (touchdown descent 4-8 m/s, see README/benchmarks/
-track.py); that shortfall is a strict xfail so that a fix shows up as an XPASS.
+6-DOF case. It does NOT land safely with the packaged gains: it touches down at v_z 10.75 m/s, v_xb 2.8 m/s,
+theta 11.6 deg, with the rotor at 56.8 % (below the 60 % floor); the landing test is a strict xfail with those
+numbers, so that a fix shows up as an XPASS.
 """
 
 import math
@@ -79,7 +80,8 @@ def trim20(model):
 
 
 @pytest.mark.slow
-def test_direct_reference_is_certified_and_flown_to_touchdown(flight):
+def test_direct_reference_is_certified_and_its_flight_reported(flight):
+    # the glue, not the landing: the verdict (a crash, see the module docstring) is the xfail below
     d = flight.to_dict()
     assert TRACK_KEYS <= set(d) and {"reference", "reference_landed_safely", "plan_time_s"} <= set(d)
     assert d["reference"] == "direct" and d["reference_landed_safely"]  # the IPOPT certificate on the 3-DOF model
@@ -121,7 +123,11 @@ def test_direct_reference_is_tracked_closely(following_flight):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the 6-DOF touchdown from the direct reference is too hard (v_z 4-8 m/s)")
+@pytest.mark.xfail(
+    raises=AssertionError,
+    strict=True,
+    reason="the 6-DOF touchdown from the direct reference is a crash: v_z 10.75 m/s, rotor 56.8 %",
+)
 def test_direct_reference_lands_safely_on_the_6dof_model(flight):
     assert flight.to_dict()["landed_safely"]
 

@@ -10,6 +10,7 @@ from autorot.dp import Problem, bellman
 from autorot.dp.ftsolve import FTSettings, solve_ft
 from autorot.ft import Grid
 from autorot.io import SolveSpec, ValueFile, save_value
+from autorot.planning import Rollout, Termination
 from autorot.planning.cases import CASES, case_state
 from autorot.planning.planner import check_initial_state, plan, trajectory_cost
 from autorot.planning.policy import ValuePolicy
@@ -34,19 +35,46 @@ def test_policy_at_a_grid_node_is_the_bellman_greedy_control(value, rng):
     assert np.allclose(u[interior], ref[interior], atol=1e-12)
 
 
-def test_plan_verdict_cost_and_keys(value):
-    res = plan(case_state("1", PROBLEM.model.vehicle), PROBLEM, value)
+def test_plan_verdict_and_keys_at_a_low_start_that_touches_down(value):
+    # 0.3 m above the ground descending at 6 m/s: no control stops that in 0.3 m (full collective near the
+    # ground decelerates by ~16 m/s^2: 4 m/s is stopped within 0.5 m),
+    # so the plan ends on the ground and the verdict is read from a real touchdown state, checked against
+    # planner.md sec. 1 eqs 21/28 written out here
+    x0 = np.array([-0.3, 2.0, 6.0, 0.0, 0.0, PROBLEM.model.vehicle.rotor_speed_nominal])
+    res = plan(x0, PROBLEM, value)
     d = res.to_dict()
     assert set(d) >= {"initial_state", "touchdown", "landed_safely", "min_rotor_pct", "cost", "plan_time_s",
                       "trajectory_points"}  # fmt: skip
-    if d["touchdown"] is not None:
-        td = res.trajectory.x[-1]
-        assert d["landed_safely"] == bool(PROBLEM.is_safe_landing(td))
-    assert d["cost"] == pytest.approx(trajectory_cost(res.trajectory, PROBLEM))
-    assert d["trajectory_points"] == len(res.trajectory.t) > 1
+    assert res.trajectory.termination is Termination.TOUCHDOWN and d["touchdown"] is not None
+    td = res.trajectory.x[-1]
+    assert abs(td[0]) <= 1e-6
+    safe = td[2] <= 2.0 and abs(td[1]) <= 3.0 and abs(td[3]) <= np.radians(12.0) and abs(td[4]) <= np.radians(10.0)
+    assert td[2] > 2.0 and d["landed_safely"] is bool(safe) is False  # a hard landing, and the verdict says so
+    assert d["touchdown"]["vz_mps"] == pytest.approx(td[2], abs=1e-9)
+    assert d["touchdown"]["vx_mps"] == pytest.approx(td[1], abs=1e-9)
+    omega = res.trajectory.x[:, 5] / PROBLEM.model.vehicle.rotor_speed_nominal
+    assert d["min_rotor_pct"] == pytest.approx(100.0 * omega.min(), rel=1e-9)
+    assert d["cost"] == res.cost and d["trajectory_points"] == len(res.trajectory.t) > 1
     # the value function's own promise at the start, read independently of the planner
-    x0n = PROBLEM.normalize(case_state("1", PROBLEM.model.vehicle))[None, :]
-    assert d["predicted_cost"] == pytest.approx(float(value.evaluate(x0n)[0]), rel=1e-12)
+    assert d["predicted_cost"] == pytest.approx(float(value.evaluate(PROBLEM.normalize(x0)[None, :])[0]), rel=1e-12)
+
+
+@pytest.mark.parametrize("termination", [Termination.TOUCHDOWN, Termination.TIME_LIMIT])
+def test_trajectory_cost_is_the_discounted_integral_in_closed_form(termination):
+    """J of planner.md sec. 1 on a held state: g (1 - e^{-beta T})/beta + e^{-beta T} psi, psi the terminal or
+    the exit cost. The trapezoid's error on e^{-beta t} is (beta dt)^2/12 relative: 2e-8 at dt = 0.05 s."""
+    x = np.array([-20.0, 10.0, 5.0, 0.05, 0.01, 0.9 * PROBLEM.model.vehicle.rotor_speed_nominal])
+    u = np.array([0.1, -0.02])
+    t = np.linspace(0.0, 4.0, 81)
+    r = Rollout(t=t, x=np.tile(x, (t.size, 1)), u=np.tile(u, (t.size - 1, 1)), termination=termination,
+                message="held")  # fmt: skip
+    xn, un = PROBLEM.normalize(x), PROBLEM.normalize_control(u)
+    g = float(PROBLEM.stage_cost(xn, un))
+    beta = PROBLEM.discount
+    psi = float(PROBLEM.terminal_cost(xn) if termination is Termination.TOUCHDOWN else PROBLEM.exit_cost(xn))
+    expected = g * (1.0 - np.exp(-beta * 4.0)) / beta + np.exp(-beta * 4.0) * psi
+    assert g > 0 and psi > 0
+    assert trajectory_cost(r, PROBLEM) == pytest.approx(expected, rel=1e-7)
 
 
 def test_bad_initial_states_are_one_line_errors():
@@ -103,9 +131,10 @@ def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():
         assert res.landed_safely or res.touchdown() is not None or "OMEGA" in res.trajectory.message, name
 
 
-@pytest.mark.xfail(strict=True, reason="the packaged (exact, landing-grid) value is pessimistic: at case 1 it predicts "
-                   "5084 where its plan costs 1090; interpolating between nodes mixes in unlandable neighbours "
-                   "(README, 'The packaged value function and its plans')")  # fmt: skip
+@pytest.mark.xfail(raises=AssertionError, strict=True,
+                   reason="the packaged (exact, landing-grid) value is pessimistic: it predicts 5084 at case 1 and "
+                   "4759 at 6c where its plans cost 1090 and 961; interpolating between nodes mixes in unlandable "
+                   "neighbours (README, 'The packaged value function and its plans')")  # fmt: skip
 def test_packaged_value_predicts_the_cost_of_its_own_plans():
     """For an exact value function the cost it predicts at a start is the cost of its greedy plan (up to the
     planner's finer step). Asked of the shipped value on the paper's cases: within a factor of 2."""

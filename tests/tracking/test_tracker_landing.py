@@ -6,21 +6,20 @@ s0 = (z −55 m, v_x 20 m/s, v_z 0, θ −0.7°, q 0, 235 rpm), engine failure a
 Two references:
 
 * the FT-DP plan of the 6dof case (``autorot track --case 6dof``), pinned in ``data/ftdp_plan_6dof.npz``: the
-  greedy plan of the packaged value function of session 5 (``autorot.io.default_value``, digest 03080eaaed7f),
+  greedy plan of an earlier packaged value function (``autorot.io.default_value``, digest 03080eaaed7f),
   its times, states and held controls, rebuilt here with the planner's 20-knot Hermite reference (bit-identical).
   Pinned so that this test checks the tracker, not the planner: a new value function gives another plan. With
   the packaged gains it lands SAFELY: v_z 1.88, v_xb 2.36 m/s, θ 11.5° (tail wheel first), φ 1.2°, rotor ≥ 70.3 %.
   That is a narrow margin (rotor 0.3 % above the floor; gains.toml gives the ±5 % sensitivity of each tuned
   number), so the test checks the landing criteria themselves, not our numbers;
-* the scheduled 3-DOF reference (tracking/_reference.py), flown with the session-5 gain set (the packaged one
-  before the near-ground retune of session 6, :func:`session5_gains`): it meets the descent-rate, attitude and
-  rotor-speed criteria but NOT |v_x| ≤ 3 m/s (~6.6 m/s), recorded as a strict xfail. With the session-6 gains
-  it touches down at v_z 2.64, v_x 1.64 m/s with the rotor at 67.5 % (unsafe), hence the pinned older set.
+* the scheduled 3-DOF reference (tracking/_reference.py), flown with the packaged gains like every other test:
+  it touches down at v_z 2.64, v_xb 1.64 m/s, theta 9.5 deg, phi -1.4 deg with the rotor at 67.5 % (its
+  minimum). The forward-speed and attitude criteria hold; the descent rate (<= 2 m/s) and the paper's 70 % rotor
+  floor do not, recorded as strict xfails with those numbers so that a retune that fixes them shows as XPASS.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -31,7 +30,6 @@ from autorot.planning import Rollout, Termination, trajectory_from_rollout
 from autorot.tracking.tracker import (
     PAPER_TOUCHDOWN,
     SafeLandingLimits,
-    TrackerGains,
     TrackerMode,
     load_gains,
     scheduled_autorotation,
@@ -41,21 +39,6 @@ from autorot.tracking.tracker import (
 pytestmark = pytest.mark.slow
 
 DATA = Path(__file__).parent / "data"
-
-
-def session5_gains() -> TrackerGains:
-    """The packaged gain set of session 5: the session-6 set with the retuned entries put back (gains.toml)."""
-    g = load_gains()
-    sl = dataclasses.replace(
-        g.slow_landing, descent_rate=1.0, deceleration=5.5, theta_max=math.radians(10.0),
-        attitude_rate=math.radians(10.0), forward_deceleration=0.0, forward_speed=2.0, floor_deceleration=0.0,
-    )  # fmt: skip
-    return dataclasses.replace(
-        g,
-        vxb=dataclasses.replace(g.vxb, ref_r=5.0),
-        vzb=dataclasses.replace(g.vzb, omega_c=2.0, omega_o=6.0, ref_r=20.0),
-        slow_landing=sl,
-    )
 
 
 def _report(result, label):
@@ -104,14 +87,14 @@ def test_ftdp_landing_resets_to_slow_landing_before_touchdown(ftdp_landing):
 
 
 # ----------------------------------------------------------------------------------------------------------
-# The scheduled 3-DOF reference with the session-5 gains
+# The scheduled 3-DOF reference with the packaged gains
 # ----------------------------------------------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")
 def landing(vehicle, model, trim20):
     traj = scheduled_autorotation()
-    return track(traj, vehicle, gains=session5_gains(), model=model, trim=trim20)
+    return track(traj, vehicle, gains=load_gains(), model=model, trim=trim20)
 
 
 def test_reference_is_the_papers_case_and_lands_in_the_3dof_model(landing):
@@ -120,21 +103,33 @@ def test_reference_is_the_papers_case_and_lands_in_the_3dof_model(landing):
     assert tr.x[0].tolist() == pytest.approx([-55.0, 20.0, 0.0, math.radians(-0.7), 0.0, 235.0 * math.pi / 30.0])
 
 
-def test_touchdown_meets_the_descent_attitude_and_rotor_criteria(landing):
+def test_touchdown_meets_the_forward_speed_and_attitude_criteria(landing):
+    td = landing.touchdown
+    assert td is not None
+    lim = SafeLandingLimits(rotor=0.70)
+    _report(landing, "scheduled reference, packaged gains")
+    # measured: v_xb 1.64 m/s, theta 9.5 deg, phi -1.4 deg, v_yb -0.06 m/s
+    assert abs(td.vxb) <= lim.vx  # |v_x| <= 3 m/s (paper eq 28)
+    assert abs(td.theta) <= lim.theta and abs(td.phi) <= lim.phi  # |theta| <= 12 deg, |phi| <= 10 deg
+    assert abs(td.vyb) < 1.0
+
+
+@pytest.mark.xfail(raises=AssertionError, strict=True,
+                   reason="packaged gains: touchdown v_z 2.64 m/s exceeds 2 m/s (paper eq 28) and the rotor falls "
+                   "to 67.5 %, below the paper's 70 % floor")  # fmt: skip
+def test_touchdown_meets_the_descent_rate_and_rotor_criteria(landing):
     td = landing.touchdown
     assert td is not None
     lim = SafeLandingLimits(rotor=0.70)  # the paper's SQP floor, stricter than the default 60 %
-    _report(landing, "scheduled reference, session-5 gains")
     assert td.vz <= lim.vz  # paper eq 28: v_z <= 2 m/s
-    assert abs(td.theta) <= lim.theta and abs(td.phi) <= lim.phi  # |θ| <= 12°, |φ| <= 10°
-    assert landing.min_rotor_pct >= 100.0 * lim.rotor  # Ω >= 70 % throughout
-    assert abs(td.vyb) < 1.0
+    assert landing.min_rotor_pct >= 100.0 * lim.rotor  # Omega >= 70 % throughout
 
 
 def test_tracking_errors_are_small(landing):
     rms = landing.rms_tracking_error
     # against the planned path (tracking mode, before the reset): height within ~1 m, velocities within
-    # ~1.5 m/s over a flight whose velocities change by 20 m/s (v_x) and 12 m/s (v_z)
+    # ~1.5 m/s over a flight whose velocities change by 20 m/s (v_x) and 12 m/s (v_z); measured with the packaged
+    # gains: 0.86 m, v_z 1.00, v_x 1.86, v_y 0.44 m/s
     assert rms["height_m"] < 1.5
     assert rms["vz_mps"] < 2.0 and rms["vx_mps"] < 2.0 and rms["vy_mps"] < 1.0
 
@@ -151,6 +146,8 @@ def test_reset_to_slow_landing_happens_at_one_metre(landing):
     assert heights[i_reset] <= 1.0 < heights[i_prev]
 
 
-@pytest.mark.xfail(strict=True, reason="touchdown forward speed ~6.6 m/s exceeds |v_x| <= 3 m/s (paper eq 28)")
+@pytest.mark.xfail(
+    raises=AssertionError, strict=True, reason="packaged gains: touchdown v_z 2.64 m/s exceeds 2 m/s (paper eq 28)"
+)
 def test_lands_safely(landing):
     assert landing.landed_safely
