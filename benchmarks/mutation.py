@@ -14,6 +14,11 @@ package's dependencies, e.g. in its own environment::
     python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 12 --target model
     python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 10 --target semilag
 
+``--constants`` runs instead the targeted list below: each physical constant of the model changed by 10-20 %
+(in the source or in the vehicle file), checked against tests/model/test_magnitudes.py::
+
+    python benchmarks/mutation.py --constants
+
 Prints one JSON object per target on stdout (killed, survived, timed out, not run within the time limit,
 the surviving mutants' diffs) and writes it to ``benchmarks/results/mutation-<target>.json``. With
 ``--minutes`` the run stops at that wall time and reports the mutants not reached as not run.
@@ -45,6 +50,91 @@ TARGETS = {
 }
 
 
+# (file under src/, text, replacement, what it changes): each must make tests/model/test_magnitudes.py fail
+CONSTANT_MUTATIONS = (
+    ("autorot/model/rotor.py", "(4.0 * h)", "(5.0 * h)", "ground effect R/(4h) -> R/(5h)"),
+    ("autorot/model/rotor.py", "(16.0 / p[Param.LOCK])", "(14.0 / p[Param.LOCK])", "pitch-rate flap lag 16 -> 14"),
+    ("autorot/model/rotor.py", "VRS_K3 = 0.373", "VRS_K3 = 0.41", "vortex-ring fit 0.373 +10 %"),
+    ("autorot/model/rotor.py", "VRS_KX = 0.598", "VRS_KX = 0.658", "vortex-ring fit 0.598 +10 %"),
+    ("autorot/model/rotor.py", "VRS_K1 = -1.991", "VRS_K1 = -1.8", "vortex-ring fit -1.991 -10 %"),
+    (
+        "autorot/model/rotor.py",
+        "profile * (1.0 + mu * mu)",
+        "profile * (1.0 + 1.2 * mu * mu)",
+        "profile torque mu^2 term +20 %",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "profile = p[Param.SIGMA] * p[Param.PROFILE_DRAG] / 8.0",
+        "profile = p[Param.SIGMA] * p[Param.PROFILE_DRAG] / 9.0",
+        "profile torque sigma c_d/8 -> /9",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(3.0 * mu + 1.98 * mu * mu)",
+        "(2.7 * mu + 1.98 * mu * mu)",
+        "profile H-force 3 mu -10 %",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "drag = 0.5 * p[Param.RHO]",
+        "drag = 0.6 * p[Param.RHO]",
+        "fuselage drag +20 % (loads)",
+    ),
+    ("autorot/model/longitudinal.py", "half_rho_f_v = 0.5 *", "half_rho_f_v = 0.6 *", "fuselage drag +20 % (eq 8)"),
+    ("autorot/model/longitudinal.py", "tail_lift = 0.5 *", "tail_lift = 0.6 *", "tail lift +20 %"),
+    ("autorot/model/longitudinal.py", "hub_moment = -0.5 *", "hub_moment = -0.6 *", "hub stiffness +20 %"),
+    ("autorot/model/longitudinal.py", "nu = kappa_fg * nu_m ", "nu = 1.1 * kappa_fg * nu_m ", "induced velocity +10 %"),
+    (
+        "autorot/model/longitudinal.py",
+        "* p[Param.HT_ARM]) / p[",
+        "* 0.85 * p[Param.HT_ARM]) / p[",
+        "tail arm -15 % (eq 8)",
+    ),
+    (
+        "autorot/vehicles/s58.toml",
+        "induced_power_factor = { value = 1.15",
+        "induced_power_factor = { value = 1.3",
+        "kappa 1.15 -> 1.3 (vehicle file)",
+    ),
+    (
+        "autorot/vehicles/s58.toml",
+        "profile_drag = { value = 0.012",
+        "profile_drag = { value = 0.0135",
+        "c_d +12 % (vehicle file)",
+    ),
+    (
+        "autorot/vehicles/s58.toml",
+        "blade_first_moment = { value = 290.0",
+        "blade_first_moment = { value = 330.0",
+        "S_b +14 % (vehicle file)",
+    ),
+)
+
+
+def run_constants(python: str) -> dict:
+    """Apply each of CONSTANT_MUTATIONS to a scratch copy of src/ and run tests/model/test_magnitudes.py on it."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="mutation-constants-") as tmp:
+        for rel, old, new, label in CONSTANT_MUTATIONS:
+            src = Path(tmp) / "src"
+            shutil.rmtree(src, ignore_errors=True)
+            shutil.copytree(ROOT / "src", src, ignore=shutil.ignore_patterns("__pycache__"))
+            path = src / rel
+            text = path.read_text()
+            if text.count(old) != 1:
+                raise SystemExit(f"{rel}: {old!r} occurs {text.count(old)} times (the source changed)")
+            path.write_text(text.replace(old, new))
+            proc = subprocess.run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                                   "tests/model/test_magnitudes.py"], cwd=ROOT, capture_output=True, text=True,
+                                  env={**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(src)},
+                                  check=False)  # fmt: skip
+            last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-200:]
+            rows.append({"mutation": label, "killed": proc.returncode != 0, "pytest": last})
+    return {"target": "constants", "tests": "tests/model/test_magnitudes.py", "mutations": rows,
+            "killed": sum(r["killed"] for r in rows), "tested": len(rows)}  # fmt: skip
+
+
 def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: str | None = None) -> dict:
     paths, tests_dir, selection = TARGETS[name]
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-", dir=work_dir) as tmp:
@@ -63,8 +153,7 @@ def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: st
         except subprocess.TimeoutExpired:
             stopped = True
         wall = time.perf_counter() - t0
-        out = subprocess.run([mutmut, "junitxml"], cwd=tree, capture_output=True, text=True, check=False).stdout
-        result = _summary(out, tree, mutmut)
+        result = _summary(tree, mutmut)
         result["mutmut_results"] = subprocess.run([mutmut, "results"], cwd=tree, capture_output=True, text=True,
                                                   check=False).stdout  # fmt: skip
         if work_dir is not None:  # keep mutmut's cache for `mutmut results` / `mutmut show`
@@ -74,32 +163,33 @@ def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: st
     return result
 
 
-def _summary(junit: str, tree: Path, mutmut: str) -> dict:
-    import xml.etree.ElementTree as ET
+def _summary(tree: Path, mutmut: str) -> dict:
+    """Counts by status from mutmut's cache (sqlite), and the diff of every surviving mutant."""
+    import sqlite3
 
-    killed, survived, timeout, skipped = 0, [], 0, 0
-    if junit.strip():
-        for case in ET.fromstring(junit).iter("testcase"):
-            failure = case.find("failure")
-            error = case.find("error")
-            skip = case.find("skipped")
-            if skip is not None:
-                skipped += 1
-            elif failure is not None:  # mutmut reports a surviving mutant as a failure of the mutation test
-                survived.append(case.get("name", ""))
-            elif error is not None:
-                timeout += 1
-            else:
-                killed += 1
+    con = sqlite3.connect(tree / ".mutmut-cache")
+    try:
+        counts = dict(con.execute("select status, count(*) from Mutant group by status").fetchall())
+        rows = con.execute(
+            "select m.id, f.filename, l.line_number from Mutant m join Line l on m.line = l.id "
+            "join SourceFile f on l.sourcefile = f.id where m.status = 'bad_survived' order by m.id"
+        ).fetchall()
+    finally:
+        con.close()
     diffs = []
-    for name in survived:
-        mid = name.split(":")[-1].strip().split()[-1] if name else ""
-        show = subprocess.run([mutmut, "show", mid], cwd=tree, capture_output=True, text=True, check=False).stdout
-        diffs.append({"id": mid, "diff": "\n".join(line for line in show.splitlines() if line.startswith(("+", "-",
-                                                                                                          "@@")))})
-    tested = killed + len(survived) + timeout
-    return {"killed": killed, "survived": len(survived), "timeout": timeout, "not_run": skipped,
-            "tested": tested, "kill_rate": round((killed + timeout) / tested, 4) if tested else None,
+    for mid, filename, line in rows:
+        show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
+        changed = [
+            ln for ln in show.stdout.splitlines() if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---"))
+        ]
+        diffs.append({"id": mid, "file": filename, "line": line + 1, "diff": "\n".join(changed)})
+    killed = counts.get("ok_killed", 0)
+    timeout = counts.get("bad_timeout", 0) + counts.get("ok_suspicious", 0)
+    survived = counts.get("bad_survived", 0)
+    tested = killed + timeout + survived
+    return {"killed": killed, "survived": survived, "timeout_or_suspicious": timeout,
+            "not_run": counts.get("untested", 0), "tested": tested, "generated": sum(counts.values()),
+            "kill_rate": round((killed + timeout) / tested, 4) if tested else None,
             "surviving_mutants": diffs}  # fmt: skip
 
 
@@ -110,9 +200,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--minutes", type=float, default=12.0, help="wall-time limit per target")
     ap.add_argument("--python", default=sys.executable, help="the interpreter that has autorot's dependencies")
     ap.add_argument("--work-dir", default=None, help="where the scratch copies go (default: the system's temp)")
+    ap.add_argument("--constants", action="store_true", help="run the targeted constant mutations only")
     args = ap.parse_args(argv)
     out_dir = ROOT / "benchmarks" / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
+    if args.constants:
+        res = run_constants(args.python)
+        (out_dir / "mutation-constants.json").write_text(json.dumps(res, indent=1) + "\n")
+        print(json.dumps(res))
+        return 0 if res["killed"] == res["tested"] else 1
     for name in args.target or sorted(TARGETS):
         res = run_target(name, args.mutmut, args.minutes, args.python, args.work_dir)
         text = json.dumps(res, indent=1)
@@ -122,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({k: v for k, v in res.items() if k != "surviving_mutants"}))
         print(f"surviving mutants of {name}:", file=sys.stderr)
         for m in res["surviving_mutants"]:
-            print(f"--- {m['id']}\n{m['diff']}", file=sys.stderr)
+            print(f"--- {m['id']} {m['file']}:{m['line']}\n{m['diff']}", file=sys.stderr)
     return 0
 
 

@@ -22,6 +22,8 @@ References
 [W]  Wang, Jiang, Deng & Wang, Int. J. Aerospace Eng. 2020, art. 1372052, Table 1 (S-58 data).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from bet_quadrature import bet_coefficients
@@ -245,6 +247,56 @@ def test_vortex_ring_induced_velocity_is_johnsons_fit(descent_over_nu_h, forward
     fit = vc * (0.373 * vc * vc + 0.598 * vx * vx - 1.991)
     f_g = cheeseman_bennett_velocity_factor((Z0 + 200.0) / R)
     assert float(ld.induced_velocity) / (KAPPA * f_g * nu_h) == pytest.approx(fit, rel=1e-6)
+
+
+def _mean_flap_moment(theta0, theta1s, mu, lam, b):
+    """avg_psi int_0^b r (theta U_T^2 - U_P U_T)/2 dr: the aerodynamic flap moment per a, by quadrature [J].
+
+    U_T = r + mu sin(psi), U_P = lam (the flapping terms of U_P average out of the zeroth harmonic);
+    theta = theta0 + tw (r - 3/4) + theta1s sin(psi); lift up to the tip-loss radius b, as in eq 13.
+    Polynomial in r (degree 4) and psi: 6 x 16 points are exact.
+    """
+    xg, wg = np.polynomial.legendre.leggauss(6)
+    r, wr = 0.5 * b * (xg + 1.0), 0.5 * b * wg
+    psi = np.arange(16) * 2.0 * np.pi / 16
+    r, psi = np.meshgrid(r, psi, indexing="ij")
+    tw = np.radians(-8.0)
+    theta = theta0 + tw * (r - 0.75) + theta1s * np.sin(psi)
+    ut = r + mu * np.sin(psi)
+    return np.sum(wr[:, None] * r * 0.5 * (theta * ut**2 - lam * ut)) / psi.shape[1]
+
+
+def _coning_error(params, b, rng):
+    x, u = _forward_flight_states(rng, 30)
+    ld = loads(x, u, params)
+    err = []
+    for i in range(len(x)):
+        mu, lam, omega = float(ld.advance_ratio[i]), float(ld.inflow_ratio[i]), x[i, State.OMEGA]
+        ref = LOCK * _mean_flap_moment(u[i, 0], u[i, 1], mu, lam, b) - 1.5 * G / (omega**2 * R)
+        err.append(float(ld.beta0[i]) / ref - 1.0)
+    return np.max(np.abs(err))
+
+
+def test_coning_is_the_mean_flap_moment_balance(rng):
+    """beta_0 = gamma M_F - (3/2) g/(Omega^2 R) [J]: the mean aerodynamic flap moment against the centrifugal
+    stiffness, minus the weight moment of a uniform blade (m g R/2 over m R^2 Omega^2/3); ~3.6 deg in hover.
+
+    Checked without tip loss (B = 1), where eq 15 is the integral exactly; with B = 0.97 see the xfail below.
+    """
+    no_tip_loss = ModelParams(vehicle=dataclasses.replace(V, tip_loss=1.0))
+    assert _coning_error(no_tip_loss, 1.0, rng) < 1e-9
+    t = trim_level(0.0, P)
+    assert np.degrees(float(loads(t.state, t.control, P).beta0)) == pytest.approx(3.57, abs=0.02)
+
+
+@pytest.mark.xfail(
+    raises=AssertionError,
+    strict=True,
+    reason="eq 15 (model.md, rotor.coning) puts the tip loss on its mu^2 terms as B^4 and B^5 where the lift "
+    "integrated to B (as eq 13 does) gives B^2 and B^3: beta_0 is off by up to 0.26 % at B = 0.97, mu <= 0.2",
+)
+def test_coning_with_tip_loss_is_the_mean_flap_moment_balance(rng):
+    assert _coning_error(P, TIP_LOSS, rng) < 1e-9
 
 
 # ---------------------------------------------------------------- airframe: drag, tail lift, hub moment
