@@ -201,3 +201,24 @@ def test_soft_faces_penalise_only_the_layers_inside_the_non_ground_faces():
     u = np.zeros(2)
     clamped = Problem(faces="clamped")
     assert float(p.stage_cost(top, u)) == pytest.approx(float(clamped.stage_cost(top, u)) + 2000.0, rel=1e-12)
+
+
+def test_scheme_settings_defaults_bounds_and_event_codes():
+    s = SemiLagrangian()
+    # the documented defaults (planner.md sec. 7: 0.25 s on a full grid)
+    assert (s.dt, s.dt_min, s.ground_steps, s.integrator) == (0.25, 0.05, 3.0, "heun")
+    assert s.drift_evaluations() == 2 and SemiLagrangian(integrator="euler").drift_evaluations() == 1
+    SemiLagrangian(dt=0.1, dt_min=0.1, ground_steps=1.0)  # the closed ends of the ranges are allowed
+    bad = [
+        ({"dt": 0.0}, r"dt = 0.0 s: must be finite and > 0"),
+        ({"dt": math.inf}, r"dt = inf s"),
+        ({"dt_min": 0.0}, r"dt_min = 0.0 s: must be in \(0, dt = 0.25\]"),
+        ({"dt": 0.1, "dt_min": 0.2}, r"dt_min = 0.2 s"),
+        ({"ground_steps": 0.99}, r"ground_steps = 0.99: must be >= 1"),
+        ({"ground_steps": math.inf}, r"ground_steps = inf"),
+        ({"integrator": "rk4"}, r"integrator = 'rk4'"),
+    ]
+    for kwargs, message in bad:
+        with pytest.raises(ValueError, match=message):
+            SemiLagrangian(**kwargs)
+    assert len({CONTINUE, GROUND, FACE}) == 3  # the step's events are told apart
