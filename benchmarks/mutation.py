@@ -163,6 +163,84 @@ def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: st
     return result
 
 
+def _register_mutants(tree: Path, cmd: list[str], paths: str) -> list[tuple[int, str, int]]:
+    """Start ``mutmut run`` until it has registered its mutants in the cache, stop it, restore the sources."""
+    import sqlite3
+
+    proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rows: list = []
+    try:
+        for _ in range(600):
+            time.sleep(1.0)
+            db = tree / ".mutmut-cache"
+            if db.exists():
+                con = sqlite3.connect(db)
+                try:
+                    rows = con.execute(
+                        "select m.id, f.filename, l.line_number from Mutant m join Line l on m.line = l.id "
+                        "join SourceFile f on l.sourcefile = f.id order by m.id"
+                    ).fetchall()
+                except sqlite3.OperationalError:
+                    rows = []
+                finally:
+                    con.close()
+                files = {r[1] for r in rows}
+                if rows and len(files) == len(paths.split(",")):
+                    time.sleep(2.0)
+                    break
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+    for rel in paths.split(","):
+        shutil.copy2(ROOT / rel, tree / rel)
+    return rows
+
+
+def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, seed: int) -> dict:
+    """A uniform random sample of the target's mutants, each applied, tested and reverted in turn."""
+    import random
+
+    paths, tests_dir, selection = TARGETS[name]
+    with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as tmp:
+        tree = Path(tmp) / "tree"
+        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(".git", "mutants", ".mutmut-cache", "*.nbi",
+                                                                  "*.nbc", "__pycache__", ".venv"))  # fmt: skip
+        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
+                  f"-p no:randomly {selection}")  # fmt: skip
+        cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
+               "--no-progress", "--simple-output"]  # fmt: skip
+        t0 = time.perf_counter()
+        rows = _register_mutants(tree, cmd, paths)
+        sample = sorted(random.Random(seed).sample(rows, min(size, len(rows))))
+        results, stopped = [], False
+        for mid, filename, line in sample:
+            if time.perf_counter() - t0 > minutes * 60.0:
+                stopped = True
+                break
+            show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
+            changed = [
+                ln for ln in show.stdout.splitlines() if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---"))
+            ]
+            subprocess.run([mutmut, "apply", str(mid)], cwd=tree, capture_output=True, check=False)
+            try:
+                rc = subprocess.run(runner, shell=True, cwd=tree, capture_output=True, timeout=300).returncode
+                status = "killed" if rc != 0 else "survived"
+            except subprocess.TimeoutExpired:
+                status = "timeout"
+            shutil.copy2(ROOT / filename, tree / filename)
+            results.append(
+                {"id": mid, "file": filename, "line": line + 1, "status": status, "diff": "\n".join(changed)}
+            )
+        wall = time.perf_counter() - t0
+    killed = sum(r["status"] != "survived" for r in results)
+    return {"target": name, "mode": "sample", "seed": seed, "generated": len(rows), "sample_size": len(sample),
+            "tested": len(results), "killed": killed, "survived": len(results) - killed,
+            "kill_rate": round(killed / len(results), 4) if results else None,
+            "surviving_mutants": [r for r in results if r["status"] == "survived"], "paths": paths.split(","),
+            "tests": selection, "wall_time_s": round(wall, 1), "stopped_at_time_limit": stopped,
+            "time_limit_min": minutes}  # fmt: skip
+
+
 def _summary(tree: Path, mutmut: str) -> dict:
     """Counts by status from mutmut's cache (sqlite), and the diff of every surviving mutant."""
     import sqlite3
@@ -201,6 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--python", default=sys.executable, help="the interpreter that has autorot's dependencies")
     ap.add_argument("--work-dir", default=None, help="where the scratch copies go (default: the system's temp)")
     ap.add_argument("--constants", action="store_true", help="run the targeted constant mutations only")
+    ap.add_argument("--sample", type=int, default=0, help="test a uniform random sample of this many mutants")
+    ap.add_argument("--seed", type=int, default=2020, help="seed of --sample")
     args = ap.parse_args(argv)
     out_dir = ROOT / "benchmarks" / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -210,7 +290,10 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(res))
         return 0 if res["killed"] == res["tested"] else 1
     for name in args.target or sorted(TARGETS):
-        res = run_target(name, args.mutmut, args.minutes, args.python, args.work_dir)
+        if args.sample:
+            res = run_sample(name, args.mutmut, args.minutes, args.python, args.sample, args.seed)
+        else:
+            res = run_target(name, args.mutmut, args.minutes, args.python, args.work_dir)
         text = json.dumps(res, indent=1)
         tmp = out_dir / f".mutation-{name}.json.tmp"
         tmp.write_text(text + "\n")

@@ -387,3 +387,52 @@ def test_hover_pitch_damping_is_padfields():
     m_q = _d_dq(lambda xx, uu: float(rhs(xx, uu, P)[State.Q]), t.state, t.control)
     reference = -(16.0 / (LOCK * OMEGA0)) * (k_beta + thrust * H_R) / I_YY
     assert m_q == pytest.approx(reference, rel=0.10)
+
+
+# ---------------------------------------------------------------- options and geometry not in the default vehicle
+def test_the_three_torque_forms_agree_in_hover_and_energy_is_the_power_balance(rng):
+    """Eq 17: in hover (mu = mu_V = 0, w = v_z = 0) forms (a), (b), (c) are one expression, lam C_T + profile;
+    in forward flight form (b) is the power balance P = T (nu - v_z) + P_0 (1 + 4.6 mu_V^2) + D_F V [L]."""
+    forms = {k: ModelParams(options=ModelOptions(torque=k)) for k in ("exact", "paper", "energy")}
+    x = np.array([-200.0, 0.0, 0.0, 0.0, 0.0, OMEGA0])
+    q = {k: float(loads(x, np.radians([6.0, 0.0]), p).torque) for k, p in forms.items()}
+    assert q["paper"] == pytest.approx(q["exact"], rel=1e-12) and q["energy"] == pytest.approx(q["exact"], rel=1e-12)
+    xs, us = _forward_flight_states(rng, 20)
+    ld = loads(xs, us, forms["energy"])
+    for i in range(len(xs)):
+        omega_r = xs[i, State.OMEGA] * R
+        speed = np.hypot(xs[i, State.VX], xs[i, State.VZ])
+        mu_v = speed / omega_r
+        thrust, nu = float(ld.thrust[i]), float(ld.induced_velocity[i])
+        p0 = RHO * AREA * omega_r**3 * SIGMA * C_D / 8.0
+        power = thrust * (nu - xs[i, State.VZ]) + p0 * (1.0 + 4.6 * mu_v**2) + 0.5 * RHO * FLAT_PLATE * speed**3
+        assert float(ld.torque[i]) * xs[i, State.OMEGA] == pytest.approx(power, rel=1e-9)
+
+
+def test_shaft_tilt_turns_the_rotor_with_the_shaft_and_its_moment_arms_are_the_cross_product(rng):
+    """A shaft tilted forward by delta sees the flow of a fuselage pitched by theta - delta (rotor loads equal);
+    the pitch moment of T (along the shaft) and H (rearward in the hub plane) applied at the hub (l_R aft, h_R
+    up) is r x F in body axes (x forward, z up): M = r_x F_z - r_z F_x."""
+    delta = np.radians(5.0)
+    tilted = ModelParams(vehicle=dataclasses.replace(V, shaft_tilt=delta))
+    x, u = _forward_flight_states(rng, 20)
+    ld = loads(x, u, tilted)
+    x0 = x.copy()
+    x0[:, State.THETA] -= delta
+    ref = loads(x0, u, P)
+    for name in ("thrust", "h_force", "torque", "beta1c", "induced_velocity"):
+        np.testing.assert_allclose(getattr(ld, name), getattr(ref, name), rtol=1e-9, atol=1e-12, err_msg=name)
+    t, h = ld.thrust, ld.h_force
+    f_x = t * np.sin(delta) - h * np.cos(delta)  # body axes: shaft (sin d, cos d), hub-plane forward (cos d, -sin d)
+    f_z = t * np.cos(delta) + h * np.sin(delta)
+    r_x, r_z = -L_R, H_R
+    pitch = ld.hub_moment + (r_x * f_z - r_z * f_x) - ld.tail_lift * np.cos(ld.alpha_f) * L_H
+    d = rhs(x, u, tilted)
+    np.testing.assert_allclose(d[:, State.Q], pitch / I_YY, rtol=1e-10, atol=1e-13)
+    # earth axes (x forward, z up): the body force rotated by theta, drag opposing the velocity
+    th = x[:, State.THETA]
+    speed = np.hypot(x[:, State.VX], x[:, State.VZ])
+    fx_e = f_x * np.cos(th) - f_z * np.sin(th) - ld.drag * x[:, State.VX] / speed
+    fz_e = f_x * np.sin(th) + f_z * np.cos(th) + ld.drag * x[:, State.VZ] / speed  # v_z is down
+    np.testing.assert_allclose(d[:, State.VX], fx_e / MASS, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(d[:, State.VZ], G - fz_e / MASS, rtol=1e-10, atol=1e-12)

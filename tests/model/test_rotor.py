@@ -113,3 +113,10 @@ def test_torque_identity_holds_exactly_with_the_flapping_of_eq15(rng):
         c_t, c_hi, c_qi, flap_work = _quadrature(p, th0, th1s, mu, lam, b0, b1c)
         assert abs(flap_work) < 1e-17
         assert c_qi == pytest.approx(lam * c_t - mu * c_hi, abs=1e-16)
+
+
+def test_momentum_weight_is_the_smoothstep_of_its_band_and_the_hard_switch_at_zero():
+    # C^1 smoothstep 3t^2 - 2t^3 of t = (E - 1)/(2 width): 1/2 at the band's middle, 0.15625 at a quarter
+    assert momentum_weight(1.0 + BLEND, BLEND) == pytest.approx(0.5, abs=1e-15)
+    assert momentum_weight(1.0 + 0.5 * BLEND, BLEND) == pytest.approx(0.15625, abs=1e-15)
+    assert momentum_weight(1.0 + 1e-9, 0.0) == 1.0 and momentum_weight(1.0 - 1e-9, 0.0) == 0.0
