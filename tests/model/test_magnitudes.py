@@ -29,7 +29,8 @@ import pytest
 from bet_quadrature import bet_coefficients
 from scipy.optimize import brentq
 
-from autorot.model import ModelOptions, ModelParams, State, loads, rhs
+from autorot.model import ModelOptions, ModelParams, State, loads, normalize_state, rhs
+from autorot.model.longitudinal import inflow_solution
 from autorot.model.trim import trim_level
 
 P = ModelParams()
@@ -436,3 +437,40 @@ def test_shaft_tilt_turns_the_rotor_with_the_shaft_and_its_moment_arms_are_the_c
     fz_e = f_x * np.sin(th) + f_z * np.cos(th) + ld.drag * x[:, State.VZ] / speed  # v_z is down
     np.testing.assert_allclose(d[:, State.VX], fx_e / MASS, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(d[:, State.VZ], G - fz_e / MASS, rtol=1e-10, atol=1e-12)
+
+
+def test_normalisation_scales_are_eq_18(rng):
+    # eq 18: x1 = z/(10 R), x2 = 100 v_x/(Omega0 R), x3 = 100 v_z/(Omega0 R), x4 = 10 theta, x5 = 1000 q/Omega0,
+    # x6 = Omega/Omega0, with R = 8.53 m and Omega0 R = 209.9 m/s written out
+    x = np.array([-55.0, 20.0, 3.0, 0.1, 0.02, 20.0])
+    xn = normalize_state(x, P)
+    expected = [-55.0 / 85.3, 2000.0 / (OMEGA0 * R), 300.0 / (OMEGA0 * R), 1.0, 20.0 / OMEGA0, 20.0 / OMEGA0]
+    np.testing.assert_allclose(xn, expected, rtol=1e-12)
+    assert OMEGA0 * R == pytest.approx(209.9, abs=0.05)
+
+
+def test_inflow_solution_columns_are_the_signed_nu_h_and_the_inflow_ratios(rng):
+    """(tau, f_I, f_momentum, iterations): tau = sign(T) sqrt(|T|/(2 rho A)) (momentum theory, eq 9) and
+    f_I tau the ideal induced velocity; out of the vortex-ring band f_I is Glauert's root at (vc, vx)."""
+    x, u = _forward_flight_states(rng, 40)
+    sol = inflow_solution(x, u, P)
+    ld = loads(x, u, P)
+    thrust = np.asarray(ld.thrust)
+    tau = np.sign(thrust) * np.sqrt(np.abs(thrust) / (2.0 * RHO * AREA))
+    np.testing.assert_allclose(sol[:, 0], tau, rtol=1e-9)
+    f_g = cheeseman_bennett_velocity_factor((Z0 + 200.0) / R)
+    np.testing.assert_allclose(sol[:, 0] * sol[:, 1] * KAPPA * f_g, ld.induced_velocity, rtol=1e-9)
+    assert np.all(sol[:, 3] >= 1)
+    for i in range(len(x)):
+        th = x[i, State.THETA]
+        ub = x[i, State.VX] * np.cos(th) - x[i, State.VZ] * np.sin(th)
+        wb = x[i, State.VX] * np.sin(th) + x[i, State.VZ] * np.cos(th)
+        vc, vx = -wb / sol[i, 0], abs(ub) / abs(sol[i, 0])
+        if vc >= -0.5 and (2 * vc + 3) ** 2 + vx * vx >= 2.0:
+            assert sol[i, 2] == pytest.approx(_glauert_inflow_ratio(vc, vx), rel=1e-9)
+
+
+def test_a_small_positive_rotor_speed_is_a_state_not_an_error():
+    # only Omega <= 0 is refused (model.md: the rotor speed must be positive); 0.5 rad/s is a (dire) state
+    x = np.array([-50.0, 10.0, 5.0, 0.0, 0.0, 0.5])
+    assert np.all(np.isfinite(rhs(x, np.radians([5.0, 0.0]), P)))
