@@ -15,7 +15,8 @@ package's dependencies, e.g. in its own environment::
     python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 10 --target semilag
 
 ``--constants`` runs instead the targeted list below: each physical constant of the model changed by 10-20 %
-(in the source or in the vehicle file), checked against tests/model/test_magnitudes.py::
+(in the source or in the vehicle file), and the mutants found surviving, checked against
+tests/model/test_magnitudes.py and test_rotor.py::
 
     python benchmarks/mutation.py --constants
 
@@ -50,7 +51,8 @@ TARGETS = {
 }
 
 
-# (file under src/, text, replacement, what it changes): each must make tests/model/test_magnitudes.py fail
+# (file under src/, text, replacement, what it changes): each must make tests/model/test_magnitudes.py or
+# tests/model/test_rotor.py fail
 CONSTANT_MUTATIONS = (
     ("autorot/model/rotor.py", "(4.0 * h)", "(5.0 * h)", "ground effect R/(4h) -> R/(5h)"),
     ("autorot/model/rotor.py", "(16.0 / p[Param.LOCK])", "(14.0 / p[Param.LOCK])", "pitch-rate flap lag 16 -> 14"),
@@ -109,7 +111,110 @@ CONSTANT_MUTATIONS = (
         "blade_first_moment = { value = 330.0",
         "S_b +14 % (vehicle file)",
     ),
+    # mutants that survived the mutmut runs (docs/testing.md), re-applied here against the tests added for them
+    (
+        "autorot/model/rotor.py",
+        "    return (p[Param.LOCK] / 8.0) * (",
+        "    return (p[Param.LOCK] / 9.0) * (",
+        "mutmut 55",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) / (1.0 + mu * mu) * b**4",
+        "mutmut 60",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) * (1.0 - mu * mu) * b**4",
+        "mutmut 62",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) / b**4",
+        "mutmut 64",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**5",
+        "mutmut 66",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "+ 0.8 * tw * (1.0 + 5.0 / 6.0 * mu * mu)",
+        "+ 1.8 * tw * (1.0 + 5.0 / 6.0 * mu * mu)",
+        "mutmut 68",
+    ),
+    ("autorot/model/rotor.py", "    mu_v = speed / omega_r", "    mu_v = None", "mutmut 244"),
+    (
+        "autorot/model/rotor.py",
+        "return nu / omega_r * c_t + profile * (1.0 + 4.6 * mu_v",
+        "return nu / omega_r / c_t + profile * (1.0 + 4.6 * mu_v",
+        "mutmut 246",
+    ),
+    ("autorot/model/rotor.py", "c_t + profile * (1.0 + 4.6 * mu_v", "c_t - profile * (1.0 + 4.6 * mu_v", "mutmut 247"),
+    (
+        "autorot/model/rotor.py",
+        "profile * (1.0 + 4.6 * mu_v * mu_v)",
+        "profile * (1.0 + 5.6 * mu_v * mu_v)",
+        "mutmut 251",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "profile * (1.0 + 4.6 * mu_v * mu_v)",
+        "profile * (1.0 + 4.6 / mu_v * mu_v)",
+        "mutmut 252",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(metric - 1.0) / (2.0 * blend_width)",
+        "(metric - 1.0) / (3.0 * blend_width)",
+        "mutmut 304",
+    ),
+    ("autorot/model/rotor.py", "return 1.0 * (metric >= 1.0)", "return 2.0 * (metric >= 1.0)", "mutmut 315"),
+    (
+        "autorot/model/longitudinal.py",
+        "    ts = theta - p[Param.SHAFT_TILT]\n    return",
+        "    ts = theta + p[Param.SHAFT_TILT]\n    return",
+        "mutmut 358",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "arm_t = p[Param.HUB_AFT] * np.cos(tilt) + p",
+        "arm_t = p[Param.HUB_AFT] * np.cos(tilt) - p",
+        "mutmut 473",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "    if np.any(xb[:, State.OMEGA] <= 0.0):",
+        "    if np.any(xb[:, State.OMEGA] <= 1.0):",
+        "mutmut 636",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "[1.0 / (10.0 * v.rotor_radius),",
+        "[1.0 / (10.0 / v.rotor_radius),",
+        "mutmut 693",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "        vc = -ww / tau if tau != 0.0 else 0.0",
+        "        vc = None",
+        "mutmut 729",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "    out = np.empty((xb.shape[0], 4))",
+        "    out = np.empty((xb.shape[0], 5))",
+        "mutmut 743",
+    ),
 )
+
+
+CONSTANT_TESTS = ("tests/model/test_magnitudes.py", "tests/model/test_rotor.py")
 
 
 def run_constants(python: str) -> dict:
@@ -125,13 +230,13 @@ def run_constants(python: str) -> dict:
             if text.count(old) != 1:
                 raise SystemExit(f"{rel}: {old!r} occurs {text.count(old)} times (the source changed)")
             path.write_text(text.replace(old, new))
-            proc = subprocess.run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                                   "tests/model/test_magnitudes.py"], cwd=ROOT, capture_output=True, text=True,
+            proc = subprocess.run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider", *CONSTANT_TESTS],
+                                  cwd=ROOT, capture_output=True, text=True,
                                   env={**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(src)},
                                   check=False)  # fmt: skip
             last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-200:]
             rows.append({"mutation": label, "killed": proc.returncode != 0, "pytest": last})
-    return {"target": "constants", "tests": "tests/model/test_magnitudes.py", "mutations": rows,
+    return {"target": "constants", "tests": " ".join(CONSTANT_TESTS), "mutations": rows,
             "killed": sum(r["killed"] for r in rows), "tested": len(rows)}  # fmt: skip
 
 
