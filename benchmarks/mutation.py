@@ -1,0 +1,414 @@
+"""Mutation testing of the 3-DOF model and the semi-Lagrangian step against their own package's unit tests.
+
+Each target file is mutated one change at a time by mutmut (numbers, operators, comparisons, keywords,
+assignments) in a scratch copy of the repository, and the unit tests of its own package are run on each mutant
+with numba's JIT disabled (the kernels run as Python: no 20 s compile per mutant). A mutant is *killed* when
+a test fails, *survived* when all pass. The suite selection leaves out the tests that are too slow without the
+JIT (the 10^5-point box sweeps and the hypothesis box properties), so the kill rate is a lower bound for the
+whole suite.
+
+Needs mutmut 2 (its in-place mutation works with numba; mutmut 3's trampolines do not), kept out of the
+package's dependencies, e.g. in its own environment::
+
+    python -m venv /tmp/mutmut-env && /tmp/mutmut-env/bin/pip install "mutmut==2.5.1"
+    python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 12 --target model
+    python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 10 --target semilag
+
+``--constants`` runs instead the targeted list below: each physical constant of the model changed by 10-20 %
+(in the source or in the vehicle file), and the mutants found surviving, checked against
+tests/model/test_magnitudes.py and test_rotor.py::
+
+    python benchmarks/mutation.py --constants
+
+Prints one JSON object per target on stdout (killed, survived, timed out, not run within the time limit,
+the surviving mutants' diffs) and writes it to ``benchmarks/results/mutation-<target>.json``. With
+``--minutes`` the run stops at that wall time and reports the mutants not reached as not run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# tests of the model package that run in seconds with NUMBA_DISABLE_JIT=1
+MODEL_TESTS = (
+    "tests/model/test_magnitudes.py tests/model/test_rotor.py tests/model/test_longitudinal.py "
+    "-k 'not 1e5 and not unique_root and not property_finite and not rhs_continuous and not bit_for_bit "
+    "and not bookkeeping and not blend_is_continuous'"
+)
+TARGETS = {
+    "model": ("src/autorot/model/rotor.py,src/autorot/model/longitudinal.py", "tests/model", MODEL_TESTS),
+    "semilag": ("src/autorot/dp/semilag.py", "tests/dp", "tests/dp/test_semilag.py"),
+}
+
+
+# (file under src/, text, replacement, what it changes): each must make tests/model/test_magnitudes.py or
+# tests/model/test_rotor.py fail
+CONSTANT_MUTATIONS = (
+    ("autorot/model/rotor.py", "(4.0 * h)", "(5.0 * h)", "ground effect R/(4h) -> R/(5h)"),
+    ("autorot/model/rotor.py", "(16.0 / p[Param.LOCK])", "(14.0 / p[Param.LOCK])", "pitch-rate flap lag 16 -> 14"),
+    ("autorot/model/rotor.py", "VRS_K3 = 0.373", "VRS_K3 = 0.41", "vortex-ring fit 0.373 +10 %"),
+    ("autorot/model/rotor.py", "VRS_KX = 0.598", "VRS_KX = 0.658", "vortex-ring fit 0.598 +10 %"),
+    ("autorot/model/rotor.py", "VRS_K1 = -1.991", "VRS_K1 = -1.8", "vortex-ring fit -1.991 -10 %"),
+    (
+        "autorot/model/rotor.py",
+        "profile * (1.0 + mu * mu)",
+        "profile * (1.0 + 1.2 * mu * mu)",
+        "profile torque mu^2 term +20 %",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "profile = p[Param.SIGMA] * p[Param.PROFILE_DRAG] / 8.0",
+        "profile = p[Param.SIGMA] * p[Param.PROFILE_DRAG] / 9.0",
+        "profile torque sigma c_d/8 -> /9",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(3.0 * mu + 1.98 * mu * mu)",
+        "(2.7 * mu + 1.98 * mu * mu)",
+        "profile H-force 3 mu -10 %",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "drag = 0.5 * p[Param.RHO]",
+        "drag = 0.6 * p[Param.RHO]",
+        "fuselage drag +20 % (loads)",
+    ),
+    ("autorot/model/longitudinal.py", "half_rho_f_v = 0.5 *", "half_rho_f_v = 0.6 *", "fuselage drag +20 % (eq 8)"),
+    ("autorot/model/longitudinal.py", "tail_lift = 0.5 *", "tail_lift = 0.6 *", "tail lift +20 %"),
+    ("autorot/model/longitudinal.py", "hub_moment = -0.5 *", "hub_moment = -0.6 *", "hub stiffness +20 %"),
+    ("autorot/model/longitudinal.py", "nu = kappa_fg * nu_m ", "nu = 1.1 * kappa_fg * nu_m ", "induced velocity +10 %"),
+    (
+        "autorot/model/longitudinal.py",
+        "* p[Param.HT_ARM]) / p[",
+        "* 0.85 * p[Param.HT_ARM]) / p[",
+        "tail arm -15 % (eq 8)",
+    ),
+    (
+        "autorot/vehicles/s58.toml",
+        "induced_power_factor = { value = 1.15",
+        "induced_power_factor = { value = 1.3",
+        "kappa 1.15 -> 1.3 (vehicle file)",
+    ),
+    (
+        "autorot/vehicles/s58.toml",
+        "profile_drag = { value = 0.012",
+        "profile_drag = { value = 0.0135",
+        "c_d +12 % (vehicle file)",
+    ),
+    (
+        "autorot/vehicles/s58.toml",
+        "blade_first_moment = { value = 290.0",
+        "blade_first_moment = { value = 330.0",
+        "S_b +14 % (vehicle file)",
+    ),
+    # mutants that survived the mutmut runs (docs/testing.md), re-applied here against the tests added for them
+    (
+        "autorot/model/rotor.py",
+        "    return (p[Param.LOCK] / 8.0) * (",
+        "    return (p[Param.LOCK] / 9.0) * (",
+        "mutmut 55",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) / (1.0 + mu * mu) * b**4",
+        "mutmut 60",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) * (1.0 - mu * mu) * b**4",
+        "mutmut 62",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) / b**4",
+        "mutmut 64",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**4",
+        "(theta0 - 0.75 * tw) * (1.0 + mu * mu) * b**5",
+        "mutmut 66",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "+ 0.8 * tw * (1.0 + 5.0 / 6.0 * mu * mu)",
+        "+ 1.8 * tw * (1.0 + 5.0 / 6.0 * mu * mu)",
+        "mutmut 68",
+    ),
+    ("autorot/model/rotor.py", "    mu_v = speed / omega_r", "    mu_v = None", "mutmut 244"),
+    (
+        "autorot/model/rotor.py",
+        "return nu / omega_r * c_t + profile * (1.0 + 4.6 * mu_v",
+        "return nu / omega_r / c_t + profile * (1.0 + 4.6 * mu_v",
+        "mutmut 246",
+    ),
+    ("autorot/model/rotor.py", "c_t + profile * (1.0 + 4.6 * mu_v", "c_t - profile * (1.0 + 4.6 * mu_v", "mutmut 247"),
+    (
+        "autorot/model/rotor.py",
+        "profile * (1.0 + 4.6 * mu_v * mu_v)",
+        "profile * (1.0 + 5.6 * mu_v * mu_v)",
+        "mutmut 251",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "profile * (1.0 + 4.6 * mu_v * mu_v)",
+        "profile * (1.0 + 4.6 / mu_v * mu_v)",
+        "mutmut 252",
+    ),
+    (
+        "autorot/model/rotor.py",
+        "(metric - 1.0) / (2.0 * blend_width)",
+        "(metric - 1.0) / (3.0 * blend_width)",
+        "mutmut 304",
+    ),
+    ("autorot/model/rotor.py", "return 1.0 * (metric >= 1.0)", "return 2.0 * (metric >= 1.0)", "mutmut 315"),
+    (
+        "autorot/model/longitudinal.py",
+        "    ts = theta - p[Param.SHAFT_TILT]\n    return",
+        "    ts = theta + p[Param.SHAFT_TILT]\n    return",
+        "mutmut 358",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "arm_t = p[Param.HUB_AFT] * np.cos(tilt) + p",
+        "arm_t = p[Param.HUB_AFT] * np.cos(tilt) - p",
+        "mutmut 473",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "    if np.any(xb[:, State.OMEGA] <= 0.0):",
+        "    if np.any(xb[:, State.OMEGA] <= 1.0):",
+        "mutmut 636",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "[1.0 / (10.0 * v.rotor_radius),",
+        "[1.0 / (10.0 / v.rotor_radius),",
+        "mutmut 693",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "        vc = -ww / tau if tau != 0.0 else 0.0",
+        "        vc = None",
+        "mutmut 729",
+    ),
+    (
+        "autorot/model/longitudinal.py",
+        "    out = np.empty((xb.shape[0], 4))",
+        "    out = np.empty((xb.shape[0], 5))",
+        "mutmut 743",
+    ),
+)
+
+
+CONSTANT_TESTS = ("tests/model/test_magnitudes.py", "tests/model/test_rotor.py")
+
+
+def run_constants(python: str) -> dict:
+    """Apply each of CONSTANT_MUTATIONS to a scratch copy of src/ and run tests/model/test_magnitudes.py on it."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="mutation-constants-") as tmp:
+        for rel, old, new, label in CONSTANT_MUTATIONS:
+            src = Path(tmp) / "src"
+            shutil.rmtree(src, ignore_errors=True)
+            shutil.copytree(ROOT / "src", src, ignore=shutil.ignore_patterns("__pycache__"))
+            path = src / rel
+            text = path.read_text()
+            if text.count(old) != 1:
+                raise SystemExit(f"{rel}: {old!r} occurs {text.count(old)} times (the source changed)")
+            path.write_text(text.replace(old, new))
+            proc = subprocess.run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider", *CONSTANT_TESTS],
+                                  cwd=ROOT, capture_output=True, text=True,
+                                  env={**os.environ, "NUMBA_DISABLE_JIT": "1", "PYTHONPATH": str(src)},
+                                  check=False)  # fmt: skip
+            last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-200:]
+            rows.append({"mutation": label, "killed": proc.returncode != 0, "pytest": last})
+    return {"target": "constants", "tests": " ".join(CONSTANT_TESTS), "mutations": rows,
+            "killed": sum(r["killed"] for r in rows), "tested": len(rows)}  # fmt: skip
+
+
+def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: str | None = None) -> dict:
+    paths, tests_dir, selection = TARGETS[name]
+    with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-", dir=work_dir) as tmp:
+        tree = Path(tmp) / "tree"
+        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(".git", "mutants", ".mutmut-cache", "*.nbi",
+                                                                  "*.nbc", "__pycache__", ".venv"))  # fmt: skip
+        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
+                  f"-p no:randomly {selection}")  # fmt: skip
+        cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
+               "--no-progress", "--simple-output", "-m", "3.0"]  # fmt: skip
+        t0 = time.perf_counter()
+        try:
+            subprocess.run(cmd, cwd=tree, timeout=minutes * 60.0, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, check=False)  # fmt: skip
+            stopped = False
+        except subprocess.TimeoutExpired:
+            stopped = True
+        wall = time.perf_counter() - t0
+        result = _summary(tree, mutmut)
+        result["mutmut_results"] = subprocess.run([mutmut, "results"], cwd=tree, capture_output=True, text=True,
+                                                  check=False).stdout  # fmt: skip
+        if work_dir is not None:  # keep mutmut's cache for `mutmut results` / `mutmut show`
+            shutil.copy2(tree / ".mutmut-cache", Path(work_dir) / f"mutmut-cache-{name}")
+    result.update(target=name, paths=paths.split(","), tests=selection, wall_time_s=round(wall, 1),
+                  stopped_at_time_limit=stopped, time_limit_min=minutes)  # fmt: skip
+    return result
+
+
+def _register_mutants(tree: Path, cmd: list[str], paths: str) -> list[tuple[int, str, int]]:
+    """Start ``mutmut run`` until it has registered its mutants in the cache, stop it, restore the sources."""
+    import sqlite3
+
+    proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rows: list = []
+    try:
+        for _ in range(600):
+            time.sleep(1.0)
+            db = tree / ".mutmut-cache"
+            if db.exists():
+                con = sqlite3.connect(db)
+                try:
+                    rows = con.execute(
+                        "select m.id, f.filename, l.line_number from Mutant m join Line l on m.line = l.id "
+                        "join SourceFile f on l.sourcefile = f.id order by m.id"
+                    ).fetchall()
+                except sqlite3.OperationalError:
+                    rows = []
+                finally:
+                    con.close()
+                files = {r[1] for r in rows}
+                if rows and len(files) == len(paths.split(",")):
+                    time.sleep(2.0)
+                    break
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+    for rel in paths.split(","):
+        shutil.copy2(ROOT / rel, tree / rel)
+    return rows
+
+
+def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, seed: int) -> dict:
+    """A uniform random sample of the target's mutants, each applied, tested and reverted in turn."""
+    import random
+
+    paths, tests_dir, selection = TARGETS[name]
+    with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as tmp:
+        tree = Path(tmp) / "tree"
+        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(".git", "mutants", ".mutmut-cache", "*.nbi",
+                                                                  "*.nbc", "__pycache__", ".venv"))  # fmt: skip
+        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
+                  f"-p no:randomly {selection}")  # fmt: skip
+        cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
+               "--no-progress", "--simple-output"]  # fmt: skip
+        t0 = time.perf_counter()
+        rows = _register_mutants(tree, cmd, paths)
+        sample = sorted(random.Random(seed).sample(rows, min(size, len(rows))))
+        results, stopped = [], False
+        for mid, filename, line in sample:
+            if time.perf_counter() - t0 > minutes * 60.0:
+                stopped = True
+                break
+            show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
+            changed = [
+                ln for ln in show.stdout.splitlines() if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---"))
+            ]
+            subprocess.run([mutmut, "apply", str(mid)], cwd=tree, capture_output=True, check=False)
+            try:
+                rc = subprocess.run(runner, shell=True, cwd=tree, capture_output=True, timeout=300).returncode
+                status = "killed" if rc != 0 else "survived"
+            except subprocess.TimeoutExpired:
+                status = "timeout"
+            shutil.copy2(ROOT / filename, tree / filename)
+            results.append(
+                {"id": mid, "file": filename, "line": line + 1, "status": status, "diff": "\n".join(changed)}
+            )
+        wall = time.perf_counter() - t0
+    killed = sum(r["status"] != "survived" for r in results)
+    return {"target": name, "mode": "sample", "seed": seed, "generated": len(rows), "sample_size": len(sample),
+            "tested": len(results), "killed": killed, "survived": len(results) - killed,
+            "kill_rate": round(killed / len(results), 4) if results else None,
+            "surviving_mutants": [r for r in results if r["status"] == "survived"], "paths": paths.split(","),
+            "tests": selection, "wall_time_s": round(wall, 1), "stopped_at_time_limit": stopped,
+            "time_limit_min": minutes}  # fmt: skip
+
+
+def _summary(tree: Path, mutmut: str) -> dict:
+    """Counts by status from mutmut's cache (sqlite), and the diff of every surviving mutant."""
+    import sqlite3
+
+    con = sqlite3.connect(tree / ".mutmut-cache")
+    try:
+        counts = dict(con.execute("select status, count(*) from Mutant group by status").fetchall())
+        rows = con.execute(
+            "select m.id, f.filename, l.line_number from Mutant m join Line l on m.line = l.id "
+            "join SourceFile f on l.sourcefile = f.id where m.status = 'bad_survived' order by m.id"
+        ).fetchall()
+    finally:
+        con.close()
+    diffs = []
+    for mid, filename, line in rows:
+        show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
+        changed = [
+            ln for ln in show.stdout.splitlines() if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---"))
+        ]
+        diffs.append({"id": mid, "file": filename, "line": line + 1, "diff": "\n".join(changed)})
+    killed = counts.get("ok_killed", 0)
+    timeout = counts.get("bad_timeout", 0) + counts.get("ok_suspicious", 0)
+    survived = counts.get("bad_survived", 0)
+    tested = killed + timeout + survived
+    return {"killed": killed, "survived": survived, "timeout_or_suspicious": timeout,
+            "not_run": counts.get("untested", 0), "tested": tested, "generated": sum(counts.values()),
+            "kill_rate": round((killed + timeout) / tested, 4) if tested else None,
+            "surviving_mutants": diffs}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mutmut", default=shutil.which("mutmut") or "mutmut", help="the mutmut 2 executable")
+    ap.add_argument("--target", choices=sorted(TARGETS), action="append", help="default: all")
+    ap.add_argument("--minutes", type=float, default=12.0, help="wall-time limit per target")
+    ap.add_argument("--python", default=sys.executable, help="the interpreter that has autorot's dependencies")
+    ap.add_argument("--work-dir", default=None, help="where the scratch copies go (default: the system's temp)")
+    ap.add_argument("--constants", action="store_true", help="run the targeted constant mutations only")
+    ap.add_argument("--sample", type=int, default=0, help="test a uniform random sample of this many mutants")
+    ap.add_argument("--seed", type=int, default=2020, help="seed of --sample")
+    args = ap.parse_args(argv)
+    out_dir = ROOT / "benchmarks" / "results"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if args.constants:
+        res = run_constants(args.python)
+        (out_dir / "mutation-constants.json").write_text(json.dumps(res, indent=1) + "\n")
+        print(json.dumps(res))
+        return 0 if res["killed"] == res["tested"] else 1
+    for name in args.target or sorted(TARGETS):
+        if args.sample:
+            res = run_sample(name, args.mutmut, args.minutes, args.python, args.sample, args.seed)
+        else:
+            res = run_target(name, args.mutmut, args.minutes, args.python, args.work_dir)
+        text = json.dumps(res, indent=1)
+        tmp = out_dir / f".mutation-{name}.json.tmp"
+        tmp.write_text(text + "\n")
+        os.replace(tmp, out_dir / f"mutation-{name}.json")
+        print(json.dumps({k: v for k, v in res.items() if k != "surviving_mutants"}))
+        print(f"surviving mutants of {name}:", file=sys.stderr)
+        for m in res["surviving_mutants"]:
+            print(f"--- {m['id']} {m['file']}:{m['line']}\n{m['diff']}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
