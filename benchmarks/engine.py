@@ -109,11 +109,12 @@ def main() -> None:
         from autorot.dp.exact import solve_exact
 
         t = time.perf_counter()
-        res = solve_exact(problem, grid, settings=spec.settings(), tol=spec.tol, max_iterations=spec.iterations_per_level,
-                          policy_sweeps=spec.policy_sweeps)  # fmt: skip
+        res = solve_exact(problem, grid, settings=spec.settings(), tol=spec.tol,
+                          max_iterations=spec.iterations_per_level, policy_sweeps=spec.policy_sweeps)  # fmt: skip
         out.update({"solve_wall_time_s": time.perf_counter() - t, "solve_status": res.status.name.lower(),
                     "solve_bellman_sweeps": sum(h.kind == "bellman" for h in res.history),
-                    "solve_last_rel_change": [h.rel_residual for h in res.history if h.kind == "bellman"][-1]})  # fmt: skip
+                    "solve_last_rel_change": [h.rel_residual for h in res.history if h.kind == "bellman"][-1]
+                    })  # fmt: skip
     out["peak_memory_gb"] = _peak_gb()
     for k, v in out.items():
         if k != "compiled_bellman_sweeps":
