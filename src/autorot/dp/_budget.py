@@ -45,12 +45,13 @@ __all__ = [
 # (benchmarks/solve_budget.py: 107, 109 and 115 MB for 17,500, 34,560 and 112,000 nodes).
 EXACT_BYTES_PER_NODE = 150
 EXACT_FIXED_BYTES = 110 * 2**20
-# Bellman sweep, nodes per second (one core), of the numpy sweeps (the compiled engine's first sweep computes the
-# kept steps and later ones read them, faster: this overstates their time until it is measured again):
-# benchmarks/solve_budget.py measured 1,300-2,050 at N = 8 and 10 on a shared 2-core machine; a Bellman sweep at
-# N = 13 took ~3 min (3,200 nodes/s) on a quiet one. A fixed-policy sweep: ~220,000 nodes/s (the same runs).
-EXACT_BELLMAN_NODES_PER_S = 2_000.0
-EXACT_POLICY_NODES_PER_S = 200_000.0
+# Bellman sweep, grid nodes per second, of the compiled engine on two threads, averaged over a solve (its first
+# sweep integrates and keeps every step, later ones re-integrate only moved zoom windows): `autorot solve` with
+# its defaults (573,300 nodes) made 7 Bellman sweeps in 353 s (85 s the first: 6,700 nodes/s; 23-59 s the
+# others) and 120 fixed-policy sweeps, which only read kept steps, in 22 s (3.1e6 nodes/s); the history in the
+# file it writes. The numpy sweeps measured 1,300-3,200 nodes/s on one core (benchmarks/solve_budget.py).
+EXACT_BELLMAN_NODES_PER_S = 10_000.0
+EXACT_POLICY_NODES_PER_S = 3_000_000.0
 
 # --- FT-DP (dp/ftsolve.py: solve_ft) ------------------------------------------------------------------------
 # Each iteration crosses the operator's image: its sample nodes are ~FT_SAMPLES_PER_CORE_ENTRY x sum_k r_{k-1}
