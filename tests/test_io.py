@@ -131,6 +131,30 @@ def test_landing_grid_holds_the_safe_landing_limits_as_nodes():
         SolveSpec(grid="fine")
 
 
+def test_flare_grid_adds_nodes_where_the_touchdown_is_decided():
+    """The flare grid: the landing grid's limits and v_x 1.5, 4.5 m/s, v_z 1, 3 m/s, theta 0, +-6 deg, q +-5 deg/s,
+    rotor 65, 70, 75 %; 3,011,580 nodes at N = 20, 6 of its heights in the last 10 m."""
+    from autorot.io import FLARE_SPEC, problem_grid
+
+    p = Problem()
+    g = problem_grid(p, 20, z_power=2.0, kind="flare")
+    assert g.shape == (20, 13, 13, 11, 9, 9) and g.size == 3_011_580
+    assert FLARE_SPEC.level_grid(p, 20) == g and FLARE_SPEC.levels == (13, 20)
+    si = p.normalize(np.ones(6))
+    deg, om = math.radians(1.0), p.model.vehicle.rotor_speed_nominal
+    must = {1: (-3.0, 0.0, 1.5, 3.0, 4.5), 2: (0.0, 1.0, 2.0, 3.0), 3: tuple(d * deg for d in (-12, -6, 0, 6, 12)),
+            4: tuple(d * deg for d in (-10, -5, 0, 5, 10)), 5: (0.65 * om, 0.70 * om, 0.75 * om, om)}  # fmt: skip
+    for k, values in must.items():
+        assert np.all(np.diff(g.nodes[k]) > 0)
+        for v in values:
+            assert np.min(np.abs(g.nodes[k] - v * si[k])) < 1e-12, (k, v)
+    heights = -np.asarray(g.nodes[0]) / si[0]
+    assert np.count_nonzero(heights <= 10.0) == 6
+    assert problem_grid(p, 13, z_power=2.0, kind="landing").shape == (13, 10, 10, 9, 7, 7)  # unchanged
+    with pytest.raises(ValueError, match="expected one of uniform, landing, flare"):
+        problem_grid(p, 13, kind="fine")
+
+
 def test_default_value_prefers_the_cache_then_a_fitting_packaged_file(solved, tmp_path, monkeypatch):
     from autorot.io import default_value
 
