@@ -19,7 +19,7 @@ import numpy as np
 
 from ._files import atomic_path
 from .dp._budget import SolveEstimate, available_memory, check_fits, estimate_solve
-from .dp._engine import DEFAULT_ENGINE_CACHE_BYTES, stencil_bytes
+from .dp._engine import DEFAULT_ENGINE_CACHE_BYTES, level_bytes
 from .dp.bellman import ControlSearch
 from .dp.exact import solve_exact
 from .dp.ftsolve import FTIteration, FTResult, FTSettings, FTStatus, solve_ft
@@ -181,10 +181,7 @@ class SolveSpec:
 
 def _kept_bytes_per_node(problem: Problem) -> float:
     """Bytes a node of the exact engine's kept steps when every search level is kept (dp/_engine.py, double)."""
-    search = ControlSearch()
-    coarse = search.coarse_controls(np.asarray(problem.control_lower), np.asarray(problem.control_upper)).shape[0]
-    zoom = search.zoom ** np.asarray(problem.control_lower).size
-    return float((coarse + search.zooms * zoom) * stencil_bytes("double") + search.zooms * 4 * 8)
+    return float(sum(level_bytes(ControlSearch(), np.asarray(problem.control_lower).size, "double")))
 
 
 def solve_budget(problem: Problem, spec: SolveSpec, max_memory: int | None = None) -> tuple[SolveEstimate, int]:
@@ -204,7 +201,7 @@ def solve_budget(problem: Problem, spec: SolveSpec, max_memory: int | None = Non
 
 # The recipe of the packaged value function and of `autorot solve`'s defaults (README, "The packaged value
 # function and its plans"): the exact full-grid iteration on the landing grid at N = 13 (573,300 nodes; 7 Bellman
-# sweeps of ~3 min, each followed by up to 20 fixed-policy sweeps of ~2 s), compressed once by TT-SVD to rank
+# sweeps, each followed by up to 20 fixed-policy sweeps: 375 s of sweeps, docs/dp.md), compressed by TT-SVD to rank
 # 120. The rank was chosen on a first scan (teneva's SVD of the same solution: r 20 / 40 / 80 / 120 landed
 # 0 / 3 / 4 / 7 of the 8 paper starts); with FunctionTrain.from_full, r 100 / 120 / 140 / 160 / 200 land
 # 5 / 5 / 7 / 5 / 6 and the exact value 6: the plans sit on the limits, and the truncation decides cases.

@@ -146,8 +146,8 @@ def test_the_dense_reader_is_the_trains_multilinear_function_at_random_points(rn
     lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
     pts = rng.uniform(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), (500, 6))  # some clamped
     pts[:20] = np.stack([rng.choice(a, 20) for a in train.grid.nodes], axis=1)  # on nodes
-    scratch = np.empty((2, 6))
-    got = np.array([_fast_policy._dense_value(p, nodes, starts, values, strides, scratch[0], scratch[1]) for p in pts])
+    scratch = np.empty(6)
+    got = np.array([_fast_policy._dense_value(p, nodes, starts, values, strides, scratch) for p in pts])
     np.testing.assert_allclose(got, train.evaluate(pts), rtol=1e-12, atol=0.0)
 
 

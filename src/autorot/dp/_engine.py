@@ -64,7 +64,8 @@ from .problem import Problem, face_penalty_form
 from .semilag import SemiLagrangian
 from .transform import ValueTransform
 
-__all__ = ["DEFAULT_ENGINE_CACHE_BYTES", "PRECISIONS", "CompiledSLGrid", "engine_supported", "stencil_bytes"]
+__all__ = ["DEFAULT_ENGINE_CACHE_BYTES", "PRECISIONS", "CompiledSLGrid", "engine_supported", "level_bytes",
+           "stencil_bytes"]
 
 FloatArray = NDArray[np.float64]
 # kept steps: every level of the 3.0 M-node flare grid in single precision (10.2 GB; 24 GB machine measured on)
@@ -107,11 +108,13 @@ class CompiledSLGrid:
     precision : {"auto", "double", "single"}
         How the kept steps are stored (see the module docstring); "auto": double if every level fits the
         budget in double, else single. The chosen one is :attr:`precision`.
+    points : float array (nodes, 6), optional
+        The grid's nodes in C order, if the caller has them already (else computed from ``grid``).
     """
 
     def __init__(self, problem: Problem, grid: Grid, scheme: SemiLagrangian, search: ControlSearch,
                  transform: ValueTransform | None, *, cache_bytes: int = DEFAULT_ENGINE_CACHE_BYTES,
-                 precision: str = "auto") -> None:  # fmt: skip
+                 precision: str = "auto", points: FloatArray | None = None) -> None:  # fmt: skip
         if not engine_supported(problem, grid, search):
             raise TypeError("CompiledSLGrid needs the autorotation Problem, a 6-D Grid and a one-start ControlSearch")
         if cache_bytes < 0:
@@ -126,24 +129,24 @@ class CompiledSLGrid:
         self._nodes = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float) for a in grid.nodes]))
         self._node_start = np.cumsum([0] + [len(a) for a in grid.nodes]).astype(np.int64)
         self._strides = np.array([math.prod(self.shape[k + 1 :]) for k in range(6)], dtype=np.int64)
-        idx = np.stack(np.unravel_index(np.arange(grid.size), self.shape), axis=1).astype(np.int64)
-        points = grid.points(idx)
+        if points is None:
+            points = grid.points(np.stack(np.unravel_index(np.arange(grid.size), self.shape), axis=1))
         absorbing = np.asarray(problem.absorbing(points), dtype=bool)
         self.active = np.flatnonzero(~absorbing)
         self.absorbing = np.flatnonzero(absorbing)
         self._xs = np.ascontiguousarray(points[self.active])
         ground_v = np.asarray(problem.terminal_cost(points[absorbing]), dtype=float)
         self._ground_w = ground_v if transform is None else transform.forward(ground_v)
-        del points, idx
+        del points
         lo, hi = np.asarray(problem.control_lower, dtype=float), np.asarray(problem.control_upper, dtype=float)
         self._coarse = np.ascontiguousarray(search.coarse_controls(lo, hi))
         self._zoom_t = np.linspace(0.0, 1.0, search.zoom)
         n = self.active.size
-        sizes = [self._coarse.shape[0]] + [search.zoom**2] * search.zooms
         if precision == "auto":
-            precision = "double" if len(_kept_levels(n, sizes, "double", cache_bytes)) == len(sizes) else "single"
+            fits = len(_kept_levels(n, search, "double", cache_bytes)) == 1 + search.zooms
+            precision = "double" if fits else "single"
         self.precision = precision
-        kept = _kept_levels(n, sizes, precision, cache_bytes)
+        kept = _kept_levels(n, search, precision, cache_bytes)
         frac_dtype = _dtype(precision)
         self.kept_levels = tuple(kept)
         self._coarse_kept = 0 in kept
@@ -156,7 +159,6 @@ class CompiledSLGrid:
         self._z_levels = nz_kept
         self._pol = _stencils(n, 1, np.float64)
         self._pol_u = np.full((n, 2), np.nan)
-        self.scheme = scheme
 
     @property
     def nbytes(self) -> int:
@@ -207,15 +209,20 @@ class CompiledSLGrid:
         return new
 
 
-def _kept_levels(n: int, sizes: list[int], precision: str, cache_bytes: int) -> list[int]:
+def level_bytes(search: ControlSearch, ncontrol: int, precision: str = "double") -> list[int]:
+    """Bytes per node of each search level's kept steps, coarse first (a zoom level also keeps its window)."""
+    sizes = [search.coarse**ncontrol] + [search.zoom**ncontrol] * search.zooms
+    return [k * stencil_bytes(precision) + (0 if level == 0 else 4 * 8) for level, k in enumerate(sizes)]
+
+
+def _kept_levels(n: int, search: ControlSearch, precision: str, cache_bytes: int) -> list[int]:
     """The search levels whose steps at ``n`` nodes fit ``cache_bytes``, in order (coarse first)."""
     kept, budget = [], cache_bytes
-    for level, k in enumerate(sizes):
-        need = n * k * stencil_bytes(precision) + (0 if level == 0 else n * 4 * 8)  # a zoom keeps its window
-        if need > budget:
+    for level, per_node in enumerate(level_bytes(search, 2, precision)):
+        if n * per_node > budget:
             break
         kept.append(level)
-        budget -= need
+        budget -= n * per_node
     return kept
 
 
@@ -304,16 +311,13 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
         # the coarse grid (the incumbent first: it wins ties)
         for k in range(nc):
             if coarse_kept:
-                if cb[r, k] == _UNSET:
-                    bad |= _candidate(x, coarse[k, 0], coarse[k, 1], g_state, p, f, i, nodes, node_start, strides,
-                                      w, frac, cb, cf, ca, cd, r, k)  # fmt: skip
-                    made += 1
                 kb, kf, ka, kd, row = cb, cf, ca, cd, r
             else:
-                bad |= _candidate(x, coarse[k, 0], coarse[k, 1], g_state, p, f, i, nodes, node_start, strides,
-                                  w, frac, sb, sf, sa, sd, 0, k)  # fmt: skip
-                made += 1
                 kb, kf, ka, kd, row = sb, sf, sa, sd, 0
+            if not coarse_kept or kb[row, k] == _UNSET:
+                bad |= _candidate(x, coarse[k, 0], coarse[k, 1], g_state, p, f, i, nodes, node_start, strides,
+                                  w, frac, kb, kf, ka, kd, row, k)  # fmt: skip
+                made += 1
             q = _objective_of(ka[row, k], kd[row, k], kb[row, k], kf[row, k], table, strides, f, i)
             if not have or q < bq:
                 bq, bu0, bu1, ba, bd, bb = q, coarse[k, 0], coarse[k, 1], ka[row, k], kd[row, k], kb[row, k]
@@ -333,18 +337,14 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
             lq, lk, la, ld, lb = np.inf, -1, 0.0, 0.0, -1
             for k in range(kz):
                 if kept:
-                    if not hit:
-                        bad |= _candidate(x, a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz],
-                                          g_state, p, f, i, nodes, node_start, strides, w, frac, zb, zf, za, zd,
-                                          zr, k)  # fmt: skip
-                        made += 1
                     kb, kf, ka, kd, row = zb, zf, za, zd, zr
                 else:
+                    kb, kf, ka, kd, row = sb, sf, sa, sd, 0
+                if not hit:
                     bad |= _candidate(x, a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz],
-                                      g_state, p, f, i, nodes, node_start, strides, w, frac, sb, sf, sa, sd, 0, k
+                                      g_state, p, f, i, nodes, node_start, strides, w, frac, kb, kf, ka, kd, row, k
                                       )  # fmt: skip
                     made += 1
-                    kb, kf, ka, kd, row = sb, sf, sa, sd, 0
                 q = _objective_of(ka[row, k], kd[row, k], kb[row, k], kf[row, k], table, strides, f, i)
                 if lk < 0 or q < lq:
                     lq, lk, la, ld, lb = q, k, ka[row, k], kd[row, k], kb[row, k]

@@ -206,19 +206,24 @@ def _train_value(pt, nodes, node_start, cores, core_start, ranks, q, qn):  # pra
 
 
 @numba.njit(**_JIT)
-def _dense_value(pt, nodes, node_start, values, strides, cell, frac):  # pragma: no cover - compiled
+def _locate(pt, nodes, node_start, strides, frac):  # pragma: no cover - compiled
+    """The cell of a point in a dense table: its first corner's offset, and the fractions into ``frac`` (d,)."""
+    base = 0
+    for k in range(node_start.shape[0] - 1):
+        j, t = _cell(pt[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
+        base += j * strides[k]
+        frac[k] = t
+    return base
+
+
+@numba.njit(**_JIT)
+def _dense_value(pt, nodes, node_start, values, strides, frac):  # pragma: no cover - compiled
     """Multilinear interpolation of node values at one point: the same function as the train's hat-basis read.
 
-    The cell of each coordinate (:func:`_cell`, as :func:`_train_value`); then the 2^d corners of the cell,
-    weighted by the products of (1 - t_k) and t_k. ``cell`` and ``frac`` are scratch of length d.
+    The cell of each coordinate (:func:`_locate`, with :func:`_cell` as :func:`_train_value`); then the 2^d
+    corners of the cell, weighted by the products of (1 - t_k) and t_k. ``frac`` is scratch of length d.
     """
-    d = node_start.shape[0] - 1
-    base = 0
-    for k in range(d):
-        j, t = _cell(pt[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
-        cell[k], frac[k] = j, t
-        base += j * strides[k]
-    return _stencil_value(base, frac, values, strides)
+    return _stencil_value(_locate(pt, nodes, node_start, strides, frac), frac, values, strides)
 
 
 @numba.njit(**_JIT)
@@ -320,7 +325,7 @@ def _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores, core_start
             after = np.nan
         else:
             if i[_I_DENSE]:
-                after = _dense_value(xe, nodes, node_start, cores, core_start, q, qn)
+                after = _dense_value(xe, nodes, node_start, cores, core_start, qn)
             else:
                 after = _train_value(xe, nodes, node_start, cores, core_start, ranks, q, qn)
             after = _inverse(after, f, i)
@@ -344,18 +349,13 @@ def _stencil(x, u0, u1, g_state, p, f, i, nodes, node_start, strides, w, frac): 
         return g * duration + decay * _end_cost(event, xe, f, i), 0.0, -1, bad
     if bad & _BAD_POINT:
         return np.nan, 0.0, -1, bad
-    base = 0
-    for k in range(6):
-        j, t = _cell(xe[k], nodes, node_start[k], node_start[k + 1] - node_start[k])
-        base += j * strides[k]
-        frac[k] = t
-    return g * duration, decay, base, bad
+    return g * duration, decay, _locate(xe, nodes, node_start, strides, frac), bad
 
 
 @numba.njit(**_JIT)
 def _stencil_value(base, frac, values, strides):  # pragma: no cover - compiled
-    """The corner sum of :func:`_dense_value` for a cell already located (``base``, ``frac`` (d,))."""
-    d = frac.shape[0]
+    """The corner sum of :func:`_dense_value` for a cell already located (``base``, ``frac``; d = len(strides))."""
+    d = strides.shape[0]
     acc = 0.0
     for corner in range(1 << d):
         weight, offset = 1.0, base

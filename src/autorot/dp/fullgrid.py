@@ -847,7 +847,7 @@ def solve_sl_policy_iteration(
     eng = None
     if compiled:
         eng = CompiledSLGrid(problem, sg.grid, scheme, search, transform, cache_bytes=cache_bytes,
-                             precision=precision)  # fmt: skip
+                             precision=precision, points=sg.points)  # fmt: skip
 
         def bellman(w: FloatArray) -> tuple[FloatArray, int, object]:
             new, greedy, ev = eng.bellman(w, incumbent, progress)
