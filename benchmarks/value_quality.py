@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 import autorot
 from autorot.dp import Problem
@@ -60,11 +61,13 @@ def start_row(result) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--value", help="value file (default: the packaged one)")
-    ap.add_argument("--states", type=int, default=200)
+    ap.add_argument("--states", type=int, default=200, help="envelope states (0: the 8 starts only)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--ipopt", action="store_true", help="also the direct method on the seven paper cases")
     ap.add_argument("--label", default="", help="suffix of the JSON file name")
     args = ap.parse_args()
+    if args.states < 0:
+        ap.error(f"--states {args.states}: must be 0 (the 8 starts only) or more")
     problem = Problem()
     path = args.value or str(Path(autorot.__file__).parent / "data" / "value-s58.npz")
     vf = load_value(path, problem)
@@ -93,7 +96,7 @@ def main() -> None:
     greedy_safe = repaired_safe = 0
     repair_s = []
     greedy_ms = []
-    for x0 in x0s:
+    for x0 in tqdm(x0s, desc="envelope", unit="state", file=sys.stderr, disable=not len(x0s)):
         g = plan(x0, problem, policy, repair_with=None)
         greedy_safe += g.landed_safely
         greedy_ms.append(1e3 * g.plan_time_s)
@@ -105,9 +108,9 @@ def main() -> None:
         repair_s.append(time.perf_counter() - t)
         repaired_safe += r.landed_safely
     out.update({"envelope_states": args.states, "envelope_seed": args.seed,
-                "envelope_greedy_safe_fraction": greedy_safe / args.states,
-                "envelope_repaired_safe_fraction": repaired_safe / args.states,
-                "envelope_greedy_plan_ms_median": float(np.median(greedy_ms)),
+                "envelope_greedy_safe_fraction": greedy_safe / args.states if args.states else None,
+                "envelope_repaired_safe_fraction": repaired_safe / args.states if args.states else None,
+                "envelope_greedy_plan_ms_median": float(np.median(greedy_ms)) if greedy_ms else None,
                 "repair_time_s_median": float(np.median(repair_s)) if repair_s else None,
                 "repair_time_s_max": float(np.max(repair_s)) if repair_s else None})  # fmt: skip
 
