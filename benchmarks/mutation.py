@@ -3,16 +3,24 @@
 Each target file is mutated one change at a time by mutmut (numbers, operators, comparisons, keywords,
 assignments) in a scratch copy of the repository, and the unit tests of its own package are run on each mutant
 with numba's JIT disabled (the kernels run as Python: no 20 s compile per mutant). A mutant is *killed* when
-a test fails, *survived* when all pass. The suite selection leaves out the tests that are too slow without the
-JIT (the 10^5-point box sweeps and the hypothesis box properties), so the kill rate is a lower bound for the
-whole suite.
+a test fails, *survived* when all pass. The model's selection leaves out the tests that are too slow without
+the JIT (the 10^5-point box sweeps, the hypothesis box properties, the continuity sweeps), so the kill rate is
+a lower bound for the whole suite.
+
+Mutants that cannot change the result are *equivalent* by one of the explicit rules of
+:func:`equivalent_reason` (a numba decorator removed or its cache flag flipped, which the JIT-off run cannot
+see; an annotation-only change; a listed line pair with the reason it computes the same bits). The sample
+modes list them without running them and report two rates: ``kill_rate_raw`` counts them as survivors,
+``kill_rate`` leaves them out.
 
 Needs mutmut 2 (its in-place mutation works with numba; mutmut 3's trampolines do not), kept out of the
-package's dependencies, e.g. in its own environment::
+package's dependencies, in its own environment::
 
-    python -m venv /tmp/mutmut-env && /tmp/mutmut-env/bin/pip install "mutmut==2.5.1"
-    python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 12 --target model
-    python benchmarks/mutation.py --mutmut /tmp/mutmut-env/bin/mutmut --minutes 10 --target semilag
+    python -m venv mutmut-env && mutmut-env/bin/pip install "mutmut==2.5.1"
+    python benchmarks/mutation.py --mutmut mutmut-env/bin/mutmut --target model --sample 80 --seed 2020
+    python benchmarks/mutation.py --mutmut mutmut-env/bin/mutmut --target semilag --sample 80 --seed 2020
+    python benchmarks/mutation.py --mutmut mutmut-env/bin/mutmut --target model --ids 568,770   # given mutants
+    python benchmarks/mutation.py --mutmut mutmut-env/bin/mutmut --minutes 12 --target model  # file order
 
 ``--constants`` runs instead the targeted list below: each physical constant of the model changed by 10-20 %
 (in the source or in the vehicle file), and the mutants found surviving, checked against
@@ -20,9 +28,10 @@ tests/model/test_magnitudes.py and test_rotor.py::
 
     python benchmarks/mutation.py --constants
 
-Prints one JSON object per target on stdout (killed, survived, timed out, not run within the time limit,
-the surviving mutants' diffs) and writes it to ``benchmarks/results/mutation-<target>.json``. With
-``--minutes`` the run stops at that wall time and reports the mutants not reached as not run.
+Prints one JSON object per target on stdout (killed, survived, equivalent, both rates, the surviving and the
+equivalent mutants' diffs on stderr) and writes it to ``benchmarks/results/mutation-<target>[-seed<N>|-ids].json``.
+With ``--minutes`` the run stops at that wall time and reports the mutants not reached as not run. Mutant ids
+are mutmut's numbering of the sources as they are: they change when the target files change.
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -39,16 +49,74 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# tests of the model package that run in seconds with NUMBA_DISABLE_JIT=1
+# tests of the model package that run in seconds with NUMBA_DISABLE_JIT=1 (about 10 s together)
 MODEL_TESTS = (
     "tests/model/test_magnitudes.py tests/model/test_rotor.py tests/model/test_longitudinal.py "
-    "-k 'not 1e5 and not unique_root and not property_finite and not rhs_continuous and not bit_for_bit "
+    "tests/model/test_kernels_exact.py "
+    "-k 'not 1e5 and not unique_root and not property_finite and not rhs_continuous "
     "and not bookkeeping and not blend_is_continuous'"
 )
+# what the scratch copy of the repository leaves out (mutmut's own state, caches, environments)
+SCRATCH_IGNORE = shutil.ignore_patterns(".git", "mutants", ".mutmut-cache", "*.nbi", "*.nbc", "__pycache__", ".venv",
+                                        "mutmut-env")  # fmt: skip
 TARGETS = {
     "model": ("src/autorot/model/rotor.py,src/autorot/model/longitudinal.py", "tests/model", MODEL_TESTS),
     "semilag": ("src/autorot/dp/semilag.py", "tests/dp", "tests/dp/test_semilag.py"),
 }
+
+
+# Mutants that cannot change what the target computes, by an explicit rule each (docs/testing.md). The sample
+# modes do not run them (they would survive by construction) and report them apart: the raw kill rate counts
+# them as survivors, the other rate leaves them out of the denominator.
+NUMBA_DECORATOR = re.compile(r"\s*@(register_jitable|numba\.njit\(.*\))\s*")
+# type aliases used only in annotations, which `from __future__ import annotations` leaves unevaluated
+ANNOTATION_ALIASES = {"src/autorot/dp/semilag.py": ("FloatArray", "PointValues")}
+# (file, line before, line after, why the two compute the same), lines compared stripped
+EQUIVALENT_LINES = (
+    (
+        "src/autorot/model/longitudinal.py",
+        "k1, k2, k3, k4, xi = work[0], work[1], work[2], work[3], work[4]",
+        "k1, k2, k3, k4, xi = work[0], work[1], work[2], work[4], work[4]",
+        "k4 shares the stage-state row xi: derivative_into reads its six inputs before it writes its output, "
+        "and xi is not read after the fourth stage, so every result bit is the same",
+    ),
+    (
+        "src/autorot/dp/semilag.py",
+        "CONTINUE, GROUND, FACE = 0, 1, 2",
+        "CONTINUE, GROUND, FACE = 0, 1, 3",
+        "the event codes are only compared with each other (semilag.py, dp/_kernels.py): any three distinct "
+        "values behave alike",
+    ),
+)
+# `side > 0` -> `side >= 0` where side is a face's side, +1 or -1 (absorbing_face, mca.exit_faces)
+SIDE_TESTS = ("side > 0", "face[1] > 0")
+
+
+def equivalent_reason(filename: str, diff: str) -> str | None:
+    """Why mutant ``diff`` (mutmut's changed lines) cannot change the result, or None if it can."""
+    old = [ln[1:] for ln in diff.splitlines() if ln.startswith("-") and ln[1:].strip()]
+    new = [ln[1:] for ln in diff.splitlines() if ln.startswith("+")]
+    if len(old) == 1 and not new and NUMBA_DECORATOR.fullmatch(old[0]):
+        return "numba decorator removed: a no-op with NUMBA_DISABLE_JIT=1, the setting of this benchmark"
+    if len(old) != 1 or len(new) != 1:
+        return None
+    before, after = old[0].strip(), new[0].strip()
+    if before.startswith("@numba.njit(") and before.replace("cache=True", "cache=False") == after:
+        return "numba's cache=False: only whether compiled code is kept on disk"
+    for alias in ANNOTATION_ALIASES.get(filename, ()):
+        if before.startswith(f"{alias} = ") and after.startswith(f"{alias} = None"):
+            return f"type alias {alias}, used only in annotations (not evaluated)"
+    m = re.fullmatch(r"(\w+): (Literal\[.*\]) = (.*)", before)
+    if m and re.fullmatch(rf"{m[1]}: Literal\[.*\] = {re.escape(m[3])}", after):
+        return "a string inside a Literal[...] annotation (not evaluated)"
+    for rel, b, a, reason in EQUIVALENT_LINES:
+        if filename == rel and before == b and after == a:
+            return reason
+    if filename == "src/autorot/dp/semilag.py":
+        for t in SIDE_TESTS:
+            if t in before and before.replace(t, t.replace(">", ">=")) == after:
+                return "a face's side is +1 or -1, so > 0 and >= 0 agree"
+    return None
 
 
 # (file under src/, text, replacement, what it changes): each must make tests/model/test_magnitudes.py or
@@ -244,8 +312,7 @@ def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: st
     paths, tests_dir, selection = TARGETS[name]
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-", dir=work_dir) as tmp:
         tree = Path(tmp) / "tree"
-        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(".git", "mutants", ".mutmut-cache", "*.nbi",
-                                                                  "*.nbc", "__pycache__", ".venv"))  # fmt: skip
+        shutil.copytree(ROOT, tree, ignore=SCRATCH_IGNORE)
         runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
                   f"-p no:randomly {selection}")  # fmt: skip
         cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
@@ -301,31 +368,45 @@ def _register_mutants(tree: Path, cmd: list[str], paths: str) -> list[tuple[int,
     return rows
 
 
-def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, seed: int) -> dict:
-    """A uniform random sample of the target's mutants, each applied, tested and reverted in turn."""
+def _changed_lines(tree: Path, mutmut: str, mid: int) -> str:
+    show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
+    lines = show.stdout.splitlines()
+    return "\n".join(ln for ln in lines if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---")))
+
+
+def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, seed: int,
+               ids: list[int] | None = None) -> dict:  # fmt: skip
+    """A uniform random sample of the target's mutants (or the mutants ``ids``), each applied, tested, reverted.
+
+    Mutants that :func:`equivalent_reason` declares equivalent are listed but not run.
+    """
     import random
 
     paths, tests_dir, selection = TARGETS[name]
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as tmp:
         tree = Path(tmp) / "tree"
-        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(".git", "mutants", ".mutmut-cache", "*.nbi",
-                                                                  "*.nbc", "__pycache__", ".venv"))  # fmt: skip
+        shutil.copytree(ROOT, tree, ignore=SCRATCH_IGNORE)
         runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
                   f"-p no:randomly {selection}")  # fmt: skip
         cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
                "--no-progress", "--simple-output"]  # fmt: skip
         t0 = time.perf_counter()
         rows = _register_mutants(tree, cmd, paths)
-        sample = sorted(random.Random(seed).sample(rows, min(size, len(rows))))
+        if ids:
+            sample = [r for r in rows if r[0] in set(ids)]
+        else:
+            sample = sorted(random.Random(seed).sample(rows, min(size, len(rows))))
         results, stopped = [], False
-        for mid, filename, line in sample:
+        for mid, filename, line in _progress(sample, name):
             if time.perf_counter() - t0 > minutes * 60.0:
                 stopped = True
                 break
-            show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
-            changed = [
-                ln for ln in show.stdout.splitlines() if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---"))
-            ]
+            diff = _changed_lines(tree, mutmut, mid)
+            reason = equivalent_reason(filename, diff)
+            row = {"id": mid, "file": filename, "line": line + 1, "diff": diff}
+            if reason is not None:
+                results.append({**row, "status": "equivalent", "reason": reason})
+                continue
             subprocess.run([mutmut, "apply", str(mid)], cwd=tree, capture_output=True, check=False)
             try:
                 rc = subprocess.run(runner, shell=True, cwd=tree, capture_output=True, timeout=300).returncode
@@ -333,17 +414,30 @@ def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, s
             except subprocess.TimeoutExpired:
                 status = "timeout"
             shutil.copy2(ROOT / filename, tree / filename)
-            results.append(
-                {"id": mid, "file": filename, "line": line + 1, "status": status, "diff": "\n".join(changed)}
-            )
+            results.append({**row, "status": status})
         wall = time.perf_counter() - t0
-    killed = sum(r["status"] != "survived" for r in results)
-    return {"target": name, "mode": "sample", "seed": seed, "generated": len(rows), "sample_size": len(sample),
-            "tested": len(results), "killed": killed, "survived": len(results) - killed,
-            "kill_rate": round(killed / len(results), 4) if results else None,
-            "surviving_mutants": [r for r in results if r["status"] == "survived"], "paths": paths.split(","),
+    killed = sum(r["status"] in ("killed", "timeout") for r in results)
+    equivalent = sum(r["status"] == "equivalent" for r in results)
+    counted = len(results) - equivalent
+    return {"target": name, "mode": "ids" if ids else "sample", "seed": None if ids else seed,
+            "generated": len(rows), "sample_size": len(sample), "tested": len(results), "killed": killed,
+            "survived": len(results) - killed - equivalent, "equivalent": equivalent,
+            "kill_rate_raw": round(killed / len(results), 4) if results else None,
+            "kill_rate": round(killed / counted, 4) if counted else None,
+            "surviving_mutants": [r for r in results if r["status"] == "survived"],
+            "equivalent_mutants": [r for r in results if r["status"] == "equivalent"], "paths": paths.split(","),
             "tests": selection, "wall_time_s": round(wall, 1), "stopped_at_time_limit": stopped,
             "time_limit_min": minutes}  # fmt: skip
+
+
+def _progress(items: list, label: str):
+    """Yield ``items``, drawing a progress bar on stderr."""
+    n = len(items)
+    for i, item in enumerate(items):
+        done = int(30 * i / max(n, 1))
+        print(f"\r{label} [{'#' * done}{'.' * (30 - done)}] {i}/{n} mutants", end="", file=sys.stderr, flush=True)
+        yield item
+    print(f"\r{label} [{'#' * 30}] {n}/{n} mutants", file=sys.stderr, flush=True)
 
 
 def _summary(tree: Path, mutmut: str) -> dict:
@@ -359,21 +453,23 @@ def _summary(tree: Path, mutmut: str) -> dict:
         ).fetchall()
     finally:
         con.close()
-    diffs = []
+    diffs, equivalent = [], []
     for mid, filename, line in rows:
-        show = subprocess.run([mutmut, "show", str(mid)], cwd=tree, capture_output=True, text=True, check=False)
-        changed = [
-            ln for ln in show.stdout.splitlines() if ln.startswith(("+", "-")) and not ln.startswith(("+++", "---"))
-        ]
-        diffs.append({"id": mid, "file": filename, "line": line + 1, "diff": "\n".join(changed)})
-    killed = counts.get("ok_killed", 0)
-    timeout = counts.get("bad_timeout", 0) + counts.get("ok_suspicious", 0)
-    survived = counts.get("bad_survived", 0)
-    tested = killed + timeout + survived
-    return {"killed": killed, "survived": survived, "timeout_or_suspicious": timeout,
+        diff = _changed_lines(tree, mutmut, mid)
+        row = {"id": mid, "file": filename, "line": line + 1, "diff": diff}
+        reason = equivalent_reason(filename, diff)
+        if reason is None:
+            diffs.append(row)
+        else:
+            equivalent.append({**row, "reason": reason})
+    killed = counts.get("ok_killed", 0) + counts.get("bad_timeout", 0) + counts.get("ok_suspicious", 0)
+    tested = killed + len(rows)
+    counted = tested - len(equivalent)
+    return {"killed": killed, "survived": len(diffs), "equivalent": len(equivalent),
             "not_run": counts.get("untested", 0), "tested": tested, "generated": sum(counts.values()),
-            "kill_rate": round((killed + timeout) / tested, 4) if tested else None,
-            "surviving_mutants": diffs}  # fmt: skip
+            "kill_rate_raw": round(killed / tested, 4) if tested else None,
+            "kill_rate": round(killed / counted, 4) if counted else None,
+            "surviving_mutants": diffs, "equivalent_mutants": equivalent}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -386,7 +482,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--constants", action="store_true", help="run the targeted constant mutations only")
     ap.add_argument("--sample", type=int, default=0, help="test a uniform random sample of this many mutants")
     ap.add_argument("--seed", type=int, default=2020, help="seed of --sample")
+    ap.add_argument("--ids", default=None, help="comma-separated mutant ids to run instead of a sample")
     args = ap.parse_args(argv)
+    if os.sep in args.mutmut:  # a path: the mutants are run from a scratch copy, so make it absolute
+        args.mutmut = str(Path(args.mutmut).resolve())
     out_dir = ROOT / "benchmarks" / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
     if args.constants:
@@ -395,18 +494,24 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(res))
         return 0 if res["killed"] == res["tested"] else 1
     for name in args.target or sorted(TARGETS):
-        if args.sample:
-            res = run_sample(name, args.mutmut, args.minutes, args.python, args.sample, args.seed)
+        if args.sample or args.ids:
+            ids = [int(k) for k in args.ids.split(",")] if args.ids else None
+            res = run_sample(name, args.mutmut, args.minutes, args.python, args.sample, args.seed, ids)
         else:
             res = run_target(name, args.mutmut, args.minutes, args.python, args.work_dir)
         text = json.dumps(res, indent=1)
-        tmp = out_dir / f".mutation-{name}.json.tmp"
+        stem = f"mutation-{name}" + (f"-seed{args.seed}" if res.get("mode") == "sample" else "")
+        if res.get("mode") == "ids":
+            stem += "-ids"
+        tmp = out_dir / f".{stem}.json.tmp"
         tmp.write_text(text + "\n")
-        os.replace(tmp, out_dir / f"mutation-{name}.json")
-        print(json.dumps({k: v for k, v in res.items() if k != "surviving_mutants"}))
+        os.replace(tmp, out_dir / f"{stem}.json")
+        print(json.dumps({k: v for k, v in res.items() if k not in ("surviving_mutants", "equivalent_mutants")}))
         print(f"surviving mutants of {name}:", file=sys.stderr)
         for m in res["surviving_mutants"]:
             print(f"--- {m['id']} {m['file']}:{m['line']}\n{m['diff']}", file=sys.stderr)
+        for m in res.get("equivalent_mutants", []):
+            print(f"--- {m['id']} {m['file']}:{m['line']} (equivalent: {m['reason']})\n{m['diff']}", file=sys.stderr)
     return 0
 
 

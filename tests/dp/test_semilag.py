@@ -1,5 +1,6 @@
 """The semi-Lagrangian scheme: its step, its crossings, exact and convergent values on known problems."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -222,3 +223,183 @@ def test_scheme_settings_defaults_bounds_and_event_codes():
         with pytest.raises(ValueError, match=message):
             SemiLagrangian(**kwargs)
     assert len({CONTINUE, GROUND, FACE}) == 3  # the step's events are told apart
+
+
+# ---------------------------------------------------------------- the settings as an API
+def test_scheme_settings_are_keyword_only_immutable_and_refused_with_one_full_line():
+    # immutable: sl_bellman's default SemiLagrangian() is one object shared by every call
+    s = SemiLagrangian()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.dt = 0.1
+    assert SemiLagrangian(dt=0.1, dt_min=0.1) == SemiLagrangian(dt=0.1, dt_min=0.1)
+    assert hash(SemiLagrangian(dt=0.1, dt_min=0.1)) == hash(SemiLagrangian(dt=0.1, dt_min=0.1))
+    with pytest.raises(TypeError):
+        SemiLagrangian(0.1)  # keyword-only: SemiLagrangian(0.1, 0.05) would silently swap meanings
+    full = [
+        ({"dt": -1.0}, r"^SemiLagrangian\.dt = -1\.0 s: must be finite and > 0$"),
+        ({"dt_min": 0.3}, r"^SemiLagrangian\.dt_min = 0\.3 s: must be in \(0, dt = 0\.25\]$"),
+        ({"ground_steps": 0.5}, r"^SemiLagrangian\.ground_steps = 0\.5: must be >= 1$"),
+        ({"integrator": "rk4"}, r"^SemiLagrangian\.integrator = 'rk4': expected 'heun' or 'euler'$"),
+    ]
+    for kwargs, message in full:
+        with pytest.raises(ValueError, match=message):
+            SemiLagrangian(**kwargs)
+
+
+# ---------------------------------------------------------------- the step: its length and its crossings
+class FastDrift(ConstantDrift):
+    """ConstantDrift with the height moving at ``speed`` (not 1, so that speed and 1/speed differ)."""
+
+    def __init__(self, faces="absorbing", speed=2.0):
+        super().__init__(faces)
+        self.speed = speed
+
+    def drift(self, xn, un):
+        b = super().drift(xn, un)
+        return b * np.array([self.speed, 1.0])
+
+
+def test_step_near_the_ground_is_the_time_to_ground_over_ground_steps_clipped_to_dt_min_dt():
+    # time to ground at speed 0.5 from height h: 2 h; the step is 2 h / 4, clipped to [0.02, 0.2]
+    p = FastDrift("clamped", speed=0.5)
+    scheme = SemiLagrangian(dt=0.2, dt_min=0.02, ground_steps=4.0, integrator="euler")
+    heights = np.array([0.9, 0.3, 0.1, 0.02, 0.004])
+    x = np.stack([-heights, np.zeros(5)], axis=-1)[:, None, :]
+    st = sl_step(p, x, np.zeros((5, 1, 1)), scheme)
+    step = np.array([0.2, 0.15, 0.05, 0.02, 0.02])  # 0.45 clipped to dt, 0.15, 0.05, 0.01 and 0.002 to dt_min
+    # the lowest reaches the ground inside its dt_min step, after 2 h = 0.008 s
+    np.testing.assert_allclose(st.duration[:, 0], [0.2, 0.15, 0.05, 0.02, 0.008], rtol=1e-12)
+    assert st.event[:, 0].tolist() == [CONTINUE, CONTINUE, CONTINUE, CONTINUE, GROUND]
+    np.testing.assert_allclose(st.end[:4, 0, 0], -heights[:4] + 0.5 * step[:4], rtol=1e-12)
+    # a problem without an absorbing face always takes dt, for every (state, control) pair of the batch
+    nof = FastDrift("clamped", speed=0.5)
+    nof.absorbing_face = None
+    st = sl_step(nof, np.zeros((2, 1, 2)) - 0.5, np.zeros((2, 3, 1)), scheme)
+    assert st.duration.shape == (2, 3) and np.all(st.duration == 0.2)
+    np.testing.assert_allclose(st.end[..., 0], -0.5 + 0.5 * 0.2, rtol=1e-12)
+
+
+def test_lower_faces_are_exits_too_and_the_ground_wins_a_tie():
+    scheme = SemiLagrangian(dt=0.25, dt_min=0.25, integrator="euler")
+    p = ConstantDrift("absorbing")
+    # x2 = -0.95 moving down at 0.5: it meets the lower face x2 = -1 after 0.1 s, at x1 = -0.5
+    st = sl_step(p, np.array([[[-0.6, -0.95]]]), np.array([[[-1.0]]]), scheme)
+    assert st.event[0, 0] == FACE and st.duration[0, 0] == pytest.approx(0.1, rel=1e-12)
+    np.testing.assert_allclose(st.end[0, 0], [-0.5, -1.0], rtol=1e-12)
+    # ground and exit face met at the same instant, 0.125 s (binary fractions: an exact tie): a landing, judged
+    # by the terminal cost
+    st = sl_step(p, np.array([[[-0.125, 0.9375]]]), np.array([[[1.0]]]), scheme)
+    assert st.event[0, 0] == GROUND and st.duration[0, 0] == 0.125
+    np.testing.assert_array_equal(st.end[0, 0], [0.0, 1.0])
+
+
+class LowerGround(ConstantDrift):
+    """The mirror problem: height x1 in [0, 1] falling at 1, the ground the *lower* face x1 = 0; x2 in [0.5, 2]."""
+
+    lower = np.array([0.0, 0.5])
+    upper = np.array([1.0, 2.0])
+    absorbing_face = (0, -1)
+
+    def drift(self, xn, un):
+        return -super().drift(xn, un)
+
+    def absorbing(self, xn):
+        return np.asarray(xn, float)[..., 0] <= 0.0
+
+
+def test_the_crossing_lies_exactly_on_the_ground_whichever_face_it_is(rng):
+    scheme = SemiLagrangian(dt=0.25, dt_min=0.25, integrator="euler")
+    h = rng.uniform(0.001, 0.2, 200)
+    u = np.full((200, 1, 1), 0.3)
+    # ground as the upper face of x1 (x1 = 0 from below) at speed 1.3: (0 - x) / delta * delta is a round-off
+    # away from 0 for most heights, the step must still end on the ground itself
+    p = FastDrift("clamped", speed=1.3)
+    st = sl_step(p, np.stack([-h, np.zeros(200)], axis=-1)[:, None, :], u, scheme)
+    assert np.all(st.event == GROUND) and np.all(st.end[:, 0, 0] == 0.0)
+    np.testing.assert_allclose(st.duration[:, 0], h / 1.3, rtol=1e-12)
+    np.testing.assert_allclose(st.end[:, 0, 1], 0.5 * 0.3 * h / 1.3, rtol=1e-12)
+    # the mirror problem: the ground is the lower face x1 = 0; x2 stays where the flow takes it
+    q = LowerGround("clamped")
+    st = sl_step(q, np.stack([h, np.ones(200)], axis=-1)[:, None, :], u, scheme)
+    assert np.all(st.event == GROUND) and np.all(st.end[:, 0, 0] == 0.0)
+    np.testing.assert_allclose(st.end[:, 0, 1], 1.0 - 0.5 * 0.3 * h, rtol=1e-12)
+
+
+# ---------------------------------------------------------------- the Bellman objective and operator
+class Discounted(ConstantDrift):
+    """ConstantDrift with a discount and a stage cost that depends on the state and the control."""
+
+    discount = 0.7
+
+    def stage_cost(self, xn, un):
+        return 2.0 + np.asarray(xn, float)[..., 1] + np.asarray(un, float)[..., 0] ** 2
+
+
+def test_q_value_is_stage_cost_times_duration_plus_the_discounted_value_after():
+    from autorot.dp.semilag import sl_q_values
+
+    p = Discounted("absorbing")
+    scheme = SemiLagrangian(dt=0.25, dt_min=0.25, integrator="euler")
+    values = lambda pts: 3.0 + pts[:, 0] - 2.0 * pts[:, 1]  # noqa: E731
+    x = np.array([[-0.6, 0.2], [-0.1, 0.0], [-0.6, 0.95]])
+    u = np.array([[[0.4]], [[1.0]], [[1.0]]])
+    q = sl_q_values(p, x, u, values, scheme)[:, 0]
+    # continues for 0.25 s to (-0.35, 0.25): g = 2 + 0.2 + 0.16
+    g, s = 2.36, 0.25
+    assert q[0] == pytest.approx(g * s + math.exp(-0.7 * s) * (3.0 - 0.35 - 0.5), rel=1e-12)
+    # lands after 0.1 s at x2 = 0.05: psi = 10.05
+    assert q[1] == pytest.approx(3.0 * 0.1 + math.exp(-0.7 * 0.1) * 10.05, rel=1e-12)
+    # leaves through x2 = 1 after 0.1 s: exit cost 100
+    assert q[2] == pytest.approx((2.0 + 0.95 + 1.0) * 0.1 + math.exp(-0.7 * 0.1) * 100.0, rel=1e-12)
+
+
+class Counting(ConstantDrift):
+    """ConstantDrift that counts the (state, control) pairs its drift is evaluated at."""
+
+    def __init__(self, faces="absorbing"):
+        super().__init__(faces)
+        self.pairs = 0
+
+    def drift(self, xn, un):
+        b = super().drift(xn, un)
+        self.pairs += int(np.prod(b.shape[:-1]))
+        return b
+
+
+@pytest.mark.parametrize("integrator", ["heun", "euler"])
+def test_bellman_reports_the_drift_evaluations_it_made_and_none_on_the_ground(integrator):
+    scheme = SemiLagrangian(dt=0.25, dt_min=0.05, integrator=integrator)
+    values = lambda pts: pts[:, 0] ** 2 + pts[:, 1]  # noqa: E731
+    # three points off the ground in 2-D (n != d), one on it
+    x = np.array([[-0.8, 0.3], [-0.5, -0.2], [-0.05, -0.5], [0.0, 0.1]])
+    for search in (ControlSearch(coarse=5, zooms=0), ControlSearch(coarse=4, zoom=3, zooms=2)):
+        p = Counting()
+        v, u, calls = sl_bellman(p, x, values, scheme=scheme, search=search)
+        assert calls == p.pairs > 0
+        assert v.shape == (4,) and u.shape == (4, 1) and np.all(np.isfinite(u[:3])) and np.isnan(u[3, 0])
+    # a single point off the ground is solved, not returned as psi
+    p = Counting()
+    v1, u1, calls = sl_bellman(p, x[:1], values, scheme=scheme, search=ControlSearch(coarse=5, zooms=0))
+    assert calls == p.pairs == 5 * (2 if integrator == "heun" else 1)
+    assert v1[0] == pytest.approx(v[0], rel=1e-12) and v1[0] != p.terminal_cost(x[0])
+    # only ground points: their psi, and no drift evaluated
+    p = Counting()
+    v, u, calls = sl_bellman(p, x[3:], values, scheme=scheme)
+    assert calls == 0 == p.pairs and v[0] == p.terminal_cost(x[3]) and np.isnan(u[0, 0])
+
+
+def test_bellman_incumbent_wins_a_tie():
+    # drift and costs independent of the control: every control gives the same q, so the incumbent is kept
+    class Indifferent(ConstantDrift):
+        def drift(self, xn, un):
+            return super().drift(xn, 0.0 * np.asarray(un, float))
+
+    values = lambda pts: pts[:, 0] + pts[:, 1]  # noqa: E731
+    x = np.array([[-0.8, 0.3], [-0.5, -0.2], [-0.6, 0.0]])
+    incumbent = np.array([[0.37], [np.nan], [-0.81]])
+    search = ControlSearch(coarse=5, zooms=0)
+    v, u, _ = sl_bellman(Indifferent(), x, values, search=search, incumbent=incumbent)
+    assert u[0, 0] == 0.37 and u[2, 0] == -0.81
+    assert -1.0 <= u[1, 0] <= 1.0  # no incumbent: a grid control
+    v0, _, _ = sl_bellman(Indifferent(), x, values, search=search)
+    np.testing.assert_allclose(v, v0, rtol=1e-14)
