@@ -41,6 +41,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -313,16 +314,20 @@ def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: st
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-", dir=work_dir) as tmp:
         tree = Path(tmp) / "tree"
         shutil.copytree(ROOT, tree, ignore=SCRATCH_IGNORE)
-        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
-                  f"-p no:randomly {selection}")  # fmt: skip
+        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONDONTWRITEBYTECODE=1 PYTHONPATH={tree / 'src'} {python} -m pytest "
+                  f"-x -q -p no:cacheprovider -p no:randomly {selection}")  # fmt: skip
         cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
                "--no-progress", "--simple-output", "-m", "3.0"]  # fmt: skip
         t0 = time.perf_counter()
+        # its own process group, so that the time limit stops mutmut's test worker too (see _register_mutants)
+        proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)  # fmt: skip
         try:
-            subprocess.run(cmd, cwd=tree, timeout=minutes * 60.0, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL, check=False)  # fmt: skip
+            proc.wait(timeout=minutes * 60.0)
             stopped = False
         except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=60)
             stopped = True
         wall = time.perf_counter() - t0
         result = _summary(tree, mutmut)
@@ -335,36 +340,54 @@ def run_target(name: str, mutmut: str, minutes: float, python: str, work_dir: st
     return result
 
 
-def _register_mutants(tree: Path, cmd: list[str], paths: str) -> list[tuple[int, str, int]]:
-    """Start ``mutmut run`` until it has registered its mutants in the cache, stop it, restore the sources."""
+def _register_mutants(tree: Path, mutmut: str, paths: str, tests_dir: str) -> list[tuple[int, str, int]]:
+    """Start ``mutmut run`` until it has registered its mutants in the cache, stop it, restore the sources.
+
+    mutmut tests its mutants in a child process, which a plain terminate of mutmut would leave running (and
+    applying and reverting mutants in the tree while the sample is tested): mutmut gets its own process
+    group, and the whole group is killed. Its runner is ``true``: the baseline is checked by the caller.
+    """
     import sqlite3
 
-    proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", "true",
+           "--no-progress", "--simple-output"]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
     rows: list = []
+    query = (
+        "select m.id, f.filename, l.line_number from Mutant m join Line l on m.line = l.id "
+        "join SourceFile f on l.sourcefile = f.id order by m.id"
+    )
     try:
-        for _ in range(600):
-            time.sleep(1.0)
+        for _ in range(6000):
+            time.sleep(0.1)
             db = tree / ".mutmut-cache"
-            if db.exists():
-                con = sqlite3.connect(db)
-                try:
-                    rows = con.execute(
-                        "select m.id, f.filename, l.line_number from Mutant m join Line l on m.line = l.id "
-                        "join SourceFile f on l.sourcefile = f.id order by m.id"
-                    ).fetchall()
-                except sqlite3.OperationalError:
-                    rows = []
-                finally:
-                    con.close()
-                files = {r[1] for r in rows}
-                if rows and len(files) == len(paths.split(",")):
-                    time.sleep(2.0)
-                    break
+            if not db.exists() or proc.poll() is not None:
+                continue
+            con = sqlite3.connect(db)
+            try:
+                rows = con.execute(query).fetchall()
+            except sqlite3.OperationalError:
+                rows = []
+            finally:
+                con.close()
+            if rows and len({r[1] for r in rows}) == len(paths.split(",")):
+                break
     finally:
-        proc.terminate()
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
         proc.wait(timeout=60)
+    con = sqlite3.connect(tree / ".mutmut-cache")  # re-read: every file's mutants are registered at once
+    try:
+        rows = con.execute(query).fetchall()
+    finally:
+        con.close()
     for rel in paths.split(","):
         shutil.copy2(ROOT / rel, tree / rel)
+    for cache in (tree / "src").rglob("__pycache__"):
+        shutil.rmtree(cache)
     return rows
 
 
@@ -386,12 +409,15 @@ def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, s
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as tmp:
         tree = Path(tmp) / "tree"
         shutil.copytree(ROOT, tree, ignore=SCRATCH_IGNORE)
-        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONPATH={tree / 'src'} {python} -m pytest -x -q -p no:cacheprovider "
-                  f"-p no:randomly {selection}")  # fmt: skip
-        cmd = [mutmut, "run", "--paths-to-mutate", paths, "--tests-dir", tests_dir, "--runner", runner,
-               "--no-progress", "--simple-output"]  # fmt: skip
+        # no bytecode written: a mutant of the same length applied within a second of the last could be
+        # served stale bytecode
+        runner = (f"env NUMBA_DISABLE_JIT=1 PYTHONDONTWRITEBYTECODE=1 PYTHONPATH={tree / 'src'} {python} -m pytest "
+                  f"-x -q -p no:cacheprovider -p no:randomly {selection}")  # fmt: skip
         t0 = time.perf_counter()
-        rows = _register_mutants(tree, cmd, paths)
+        rows = _register_mutants(tree, mutmut, paths, tests_dir)
+        baseline = subprocess.run(runner, shell=True, cwd=tree, capture_output=True, text=True, check=False)
+        if baseline.returncode != 0:
+            raise SystemExit(f"{name}: the tests fail without a mutant:\n{baseline.stdout[-2000:]}")
         if ids:
             sample = [r for r in rows if r[0] in set(ids)]
         else:
@@ -408,13 +434,15 @@ def run_sample(name: str, mutmut: str, minutes: float, python: str, size: int, s
                 results.append({**row, "status": "equivalent", "reason": reason})
                 continue
             subprocess.run([mutmut, "apply", str(mid)], cwd=tree, capture_output=True, check=False)
+            applied = (tree / filename).read_text() != (ROOT / filename).read_text()
             try:
-                rc = subprocess.run(runner, shell=True, cwd=tree, capture_output=True, timeout=300).returncode
-                status = "killed" if rc != 0 else "survived"
+                proc = subprocess.run(runner, shell=True, cwd=tree, capture_output=True, text=True, timeout=300)
+                status = "killed" if proc.returncode != 0 else "survived"
+                last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-200:]
             except subprocess.TimeoutExpired:
-                status = "timeout"
+                status, last = "timeout", ""
             shutil.copy2(ROOT / filename, tree / filename)
-            results.append({**row, "status": status})
+            results.append({**row, "status": status, "applied": applied, "pytest": last})
         wall = time.perf_counter() - t0
     killed = sum(r["status"] in ("killed", "timeout") for r in results)
     equivalent = sum(r["status"] == "equivalent" for r in results)
