@@ -1,5 +1,6 @@
 """The model's kernels as contracts: the RK4 kernel's status bits stage by stage, the refusals and their full
-messages, and the closed-form slopes of the inflow against finite differences.
+messages, the closed-form slopes of the inflow against finite differences, and the inflow solution at exactly
+zero thrust against its small-thrust limit.
 
 The status bits are predicted independently of the kernel: the classical RK4 stages are built here from
 :func:`rhs` in numpy, and the stage at which the rotor speed first reaches zero decides the expected bits.
@@ -8,12 +9,13 @@ The status bits are predicted independently of the kernel: the classical RK4 sta
 import numpy as np
 import pytest
 
-from autorot.model import ModelParams, rhs
+from autorot.model import ModelParams, Param, rhs
 from autorot.model.integrate import rk4_step
-from autorot.model.longitudinal import induced_velocity, rk4_into
+from autorot.model.longitudinal import induced_velocity, inflow_solution, rk4_into
 from autorot.model.rotor import (
     momentum_weight,
     momentum_weight_slope,
+    thrust_coefficient,
     vrs_inflow_ratio,
     vrs_inflow_slopes,
 )
@@ -133,3 +135,25 @@ def test_vrs_fit_slopes_are_the_derivatives_of_the_fit(rng):
         s_vc, s_vx = vrs_inflow_slopes(vc, vx)
         assert s_vc == pytest.approx(d_vc, rel=1e-7, abs=1e-9)
         assert s_vx == pytest.approx(d_vx, rel=1e-7, abs=1e-9)
+
+
+def test_inflow_solution_at_exactly_zero_thrust_is_the_limit_of_small_thrust():
+    """At rest (u = w = 0) the mirrored flow vc = -w/tau, vx = |u|/|tau| is (0, 0) for every thrust, so the
+    momentum column is hover's root 1 however small the thrust; at exactly zero thrust it must keep that limit,
+    with tau = f_I = 0 and no iteration.
+
+    Eq 13 at rest: C_T = (sigma a / 2)((theta0 - 0.75 tw) B^3/3 + tw B^4/4), zero at theta0 = 0.75 tw (1 - B);
+    the double nearest to that root where C_T is exactly 0.0 is found by stepping one ulp at a time.
+    """
+    p = P.vector
+    b, tw = p[Param.TIP_LOSS], p[Param.TWIST]
+    root = 0.75 * tw * (1.0 - b)
+    steps = (root + k * np.spacing(root) for k in sorted(range(-5000, 5000), key=abs))
+    theta0 = next((t for t in steps if thrust_coefficient(t, 0.0, 0.0, 0.0, p) == 0.0), None)
+    assert theta0 is not None and abs(theta0 - root) < 1e-12
+    rest = np.array([-50.0, 0.0, 0.0, 0.0, 0.0, OM0])
+    np.testing.assert_array_equal(inflow_solution(rest, np.array([theta0, 0.0]), P), [0.0, 0.0, 1.0, 0.0])
+    for d in (-1e-4, 1e-4):
+        tau, f_i, f_mom, _ = inflow_solution(rest, np.array([theta0 + d, 0.0]), P)
+        assert tau != 0.0 and np.sign(tau) == np.sign(d)  # thrust follows the collective
+        assert f_mom == pytest.approx(1.0, abs=1e-12)
