@@ -239,8 +239,8 @@ CONSTANT_MUTATIONS = (
     ),
     (
         "autorot/model/rotor.py",
-        "(metric - 1.0) / (2.0 * blend_width)",
-        "(metric - 1.0) / (3.0 * blend_width)",
+        "np.maximum((metric - 1.0) / (2.0 * blend_width), 0.0)",
+        "np.maximum((metric - 1.0) / (3.0 * blend_width), 0.0)",
         "mutmut 304",
     ),
     ("autorot/model/rotor.py", "return 1.0 * (metric >= 1.0)", "return 2.0 * (metric >= 1.0)", "mutmut 315"),
