@@ -71,6 +71,53 @@ def test_rk4_kernel_status_is_bit_2_whichever_stage_reaches_zero_rotor_speed():
     assert seen == {None, 2, 3, 4}  # the cases cover every stage (the model's dynamics decide, not the test)
 
 
+def stage_rotor_speed(x, u, dt, stage):
+    """Omega at RK4 stage 2, 3 or 4, in the kernel's order of operations; None if an earlier stage is at <= 0."""
+    half = 0.5 * dt
+    k = rhs(x, u, P)
+    for s, c in ((2, half), (3, half), (4, dt)):
+        xs = x + c * k
+        if s == stage:
+            return xs[5]
+        if xs[5] <= 0.0:
+            return None
+        k = rhs(xs, u, P)
+
+
+def dt_putting_a_stage_at_exactly_zero_rotor_speed(x, u, stage, lo, hi):
+    """A step length whose stage ``stage`` has Omega == 0.0 exactly: bisection to adjacent doubles, then a walk
+    of a few ulps (the stage speed jumps by about an ulp of Omega per ulp of dt, so one of them lands on 0)."""
+    assert stage_rotor_speed(x, u, lo, stage) > 0.0 >= stage_rotor_speed(x, u, hi, stage)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        lo, hi = (mid, hi) if stage_rotor_speed(x, u, mid, stage) > 0.0 else (lo, mid)
+    walk = (hi + k * np.spacing(hi) for k in sorted(range(-200, 200), key=abs))
+    return next((dt for dt in walk if stage_rotor_speed(x, u, dt, stage) == 0.0), None)
+
+
+@pytest.mark.parametrize(("x", "hi", "stage"), [(HOVER, 10.0, 2), (FORWARD, 1.0, 3), (HOVER, 3.0, 4)])
+def test_a_stage_at_exactly_zero_rotor_speed_is_refused(x, hi, stage):
+    """Omega = 0 is not a state (rhs refuses Omega <= 0): a stage landing on exactly 0.0 sets bit 2 too.
+
+    Whether some double dt puts the stage on 0.0 exactly is a matter of round-off: a few collectives are tried.
+    """
+    found = None
+    for collective in (0.3, 0.29, 0.31, 0.28, 0.32):
+        u = np.array([collective, 0.0])
+        dt = dt_putting_a_stage_at_exactly_zero_rotor_speed(x, u, stage, 0.2, hi)
+        if dt is not None:
+            found = (u, dt)
+            break
+    assert found is not None
+    u, dt = found
+    assert stage_rotor_speed(x, u, dt, stage) == 0.0
+    assert kernel_step(x, u, dt, np.zeros((5, 6)))[0] == 2
+    with pytest.raises(ValueError, match=r"^rotor speed Omega must be positive$"):
+        rk4_step(x, u, dt, P)
+
+
 def test_rk4_step_of_a_batch_fails_if_any_state_fails():
     # hover at 24 rad/s for 3 s: full collective drives the 4th stage to Omega < 0, flat pitch does not
     x = np.stack([HOVER, HOVER])
