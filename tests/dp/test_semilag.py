@@ -311,13 +311,15 @@ def test_the_crossing_lies_exactly_on_the_ground_whichever_face_it_is(rng):
     scheme = SemiLagrangian(dt=0.25, dt_min=0.25, integrator="euler")
     h = rng.uniform(0.001, 0.2, 200)
     u = np.full((200, 1, 1), 0.3)
-    # ground as the upper face of x1 (x1 = 0 from below) at speed 1.3: (0 - x) / delta * delta is a round-off
-    # away from 0 for most heights, the step must still end on the ground itself
+    # ground as the upper face of x1 (x1 = 0 from below, above x2's upper bound -0.2, so that no other bound
+    # stands in for it) at speed 1.3: x + (0 - x) / delta * delta is a round-off away from 0 for most heights,
+    # the step must still end on the ground itself
     p = FastDrift("clamped", speed=1.3)
-    st = sl_step(p, np.stack([-h, np.zeros(200)], axis=-1)[:, None, :], u, scheme)
+    p.upper = np.array([0.0, -0.2])
+    st = sl_step(p, np.stack([-h, np.full(200, -0.5)], axis=-1)[:, None, :], u, scheme)
     assert np.all(st.event == GROUND) and np.all(st.end[:, 0, 0] == 0.0)
     np.testing.assert_allclose(st.duration[:, 0], h / 1.3, rtol=1e-12)
-    np.testing.assert_allclose(st.end[:, 0, 1], 0.5 * 0.3 * h / 1.3, rtol=1e-12)
+    np.testing.assert_allclose(st.end[:, 0, 1], -0.5 + 0.5 * 0.3 * h / 1.3, rtol=1e-12)
     # the mirror problem: the ground is the lower face x1 = 0; x2 stays where the flow takes it
     q = LowerGround("clamped")
     st = sl_step(q, np.stack([h, np.ones(200)], axis=-1)[:, None, :], u, scheme)
