@@ -1,26 +1,40 @@
-"""One source of equations: the CasADi model equals the numpy/numba one to 1e-10 on 1000 random box states."""
+"""One source of equations: the CasADi model equals the numpy/numba one to 1e-10 on 1000 random box states, in
+still air and with a steady wind and another mass, whether those are baked into the graph or NLP parameters;
+the transcription with a wind and mass equals the model, and a solver built once serves every wind and mass."""
+
+import dataclasses
+import math
 
 import numpy as np
 import pytest
 
 ca = pytest.importorskip("casadi")
 
-from autorot.baselines._casadi_model import casadi_dynamics  # noqa: E402
-from autorot.model import ModelOptions, ModelParams, rhs  # noqa: E402
+from autorot.baselines._casadi_model import casadi_dynamics, environment_values  # noqa: E402
+from autorot.baselines._transcription import N_STAGES  # noqa: E402
+from autorot.baselines._guess import Guess  # noqa: E402
+from autorot.baselines.direct import DirectOptions, DirectSolver, DirectStatus, certify  # noqa: E402
+from autorot.dp import Problem  # noqa: E402
+from autorot.model import ModelOptions, ModelParams, State, rhs  # noqa: E402
+from autorot.model.integrate import rk4_step  # noqa: E402
 from autorot.model.longitudinal import inflow_solution  # noqa: E402
+from autorot.model.trim import trim_autorotation  # noqa: E402
+
+STILL = ModelParams()
+# a 4 m/s headwind with a 1 m/s updraft, 8 % over the nominal mass
+WINDY = ModelParams(vehicle=dataclasses.replace(STILL.vehicle, mass=1.08 * STILL.vehicle.mass), wind_x=-4.0,
+                    wind_z=-1.0)  # fmt: skip
+CASE_1 = np.array([-55.0, 20.0, 0.0, math.radians(-3.7), 0.0, STILL.vehicle.rotor_speed_nominal])
 
 
-@pytest.mark.parametrize("torque", ["exact", "paper", "energy"])
-def test_casadi_rhs_equals_numpy_rhs(rng, torque):
-    params = ModelParams(options=ModelOptions(torque=torque))
+def _box(rng, params):
     om0 = params.vehicle.rotor_speed_nominal
     lo = np.array([-120.0, -5.0, -5.0, np.radians(-30), -0.5, 0.6 * om0])
     hi = np.array([0.0, 30.0, 25.0, np.radians(30), 0.5, 1.15 * om0])
-    x = rng.uniform(lo, hi, (1000, 6))
-    u = rng.uniform(np.radians([-2.0, -10.0]), np.radians([16.0, 10.0]), (1000, 2))
-    sol = inflow_solution(x, u, params)
-    f = casadi_dynamics(params).map(1000)
-    xdot, residual = f(x.T, u.T, sol[:, [0, 2]].T)
+    return rng.uniform(lo, hi, (1000, 6)), rng.uniform(np.radians([-2.0, -10.0]), np.radians([16.0, 10.0]), (1000, 2))
+
+
+def _check_parity(xdot, residual, x, u, sol, params):
     xdot, residual = np.asarray(xdot).T, np.asarray(residual).T
     ref = rhs(x, u, params)
     scale = np.maximum(np.abs(ref), 1.0)
@@ -29,3 +43,73 @@ def test_casadi_rhs_equals_numpy_rhs(rng, torque):
     assert np.max(np.abs(residual[:, 0])) < 1e-10
     outside = np.isfinite(sol[:, 2])
     assert np.max(np.abs(residual[outside, 1])) < 1e-10
+
+
+@pytest.mark.parametrize("torque", ["exact", "paper", "energy"])
+@pytest.mark.parametrize("air", ["still", "windy"])
+def test_casadi_rhs_equals_numpy_rhs(rng, torque, air):
+    base = WINDY if air == "windy" else STILL
+    params = dataclasses.replace(base, options=ModelOptions(torque=torque))
+    x, u = _box(rng, params)
+    sol = inflow_solution(x, u, params)
+    f = casadi_dynamics(params).map(1000)
+    _check_parity(*f(x.T, u.T, sol[:, [0, 2]].T), x, u, sol, params)
+
+
+def test_casadi_rhs_with_the_environment_as_symbols_equals_numpy_rhs(rng):
+    # the graph of the still-air model with mass and wind as inputs, evaluated at the windy model's values
+    x, u = _box(rng, WINDY)
+    sol = inflow_solution(x, u, WINDY)
+    f = casadi_dynamics(STILL, environment=True).map(1000)
+    env = np.repeat(environment_values(WINDY)[:, None], 1000, axis=1)
+    _check_parity(*f(x.T, u.T, sol[:, [0, 2]].T, env), x, u, sol, WINDY)
+    np.testing.assert_array_equal(environment_values(WINDY), [1.08 * STILL.vehicle.mass, -4.0, -1.0])
+
+
+@pytest.fixture(scope="module")
+def small_solver() -> DirectSolver:
+    return DirectSolver(Problem(), DirectOptions(intervals=20))
+
+
+def test_transcription_with_wind_and_mass_equals_the_model(small_solver):
+    """A trajectory integrated on the windy, heavy model (RK4 with the NLP's step) has zero defects and inflow
+    residuals in the NLP of the still-air solver given that model's mass and wind, and not without them."""
+    s = small_solver
+    n, total = s.options.intervals, 3.0
+    trim = trim_autorotation(20.0, WINDY)
+    t = np.linspace(0.0, total, n + 1)
+    u = trim.control + np.column_stack([np.radians(2.0) * np.sin(t[:-1]), np.radians(1.5) * np.cos(2 * t[:-1])])
+    x = [CASE_1]
+    for k in range(n):
+        x.append(rk4_step(x[-1], u[k], total / n, WINDY))
+    guess = Guess(final_time=total, x=np.array(x), u=u, label="integrated")
+    w = s.decision_vector(guess, clip=False, model=WINDY)
+    n_def = (6 * (N_STAGES - 1) + 6) * n
+    c = s.constraint_values(w, CASE_1, model=WINDY)[: n_def + 2 * N_STAGES * n]
+    assert np.max(np.abs(c)) < 1e-9  # normalised states and scaled residuals O(1): round-off
+    still = s.constraint_values(w, CASE_1)[:n_def]
+    assert np.max(np.abs(still)) > 1e-3  # the same trajectory is not a solution in still air
+
+
+def test_one_solver_serves_any_wind_and_mass(small_solver):
+    """The still-air solver given the windy model's mass and wind finds the landing a solver built for that
+    model finds (the same NLP, parameters instead of constants), certified on the windy model."""
+    windy_solver = DirectSolver(Problem(model=WINDY), small_solver.options)
+    a = small_solver.solve(CASE_1, model=WINDY)
+    b = windy_solver.solve(CASE_1)
+    assert a.status is b.status is DirectStatus.SOLVED, (a.status.message, a.solver_status)
+    # the same iterates up to round-off in the graph's evaluation order; IPOPT's tolerance 1e-6 bounds it
+    assert a.certificate.final_time_error == pytest.approx(b.certificate.final_time_error, abs=1e-4)
+    np.testing.assert_allclose(a.trajectory.u, b.trajectory.u, atol=1e-4)
+    td = a.certificate.touchdown
+    assert abs(td[State.Z]) <= 1e-6 and td[State.VZ] <= 2.0 and abs(td[State.VX]) <= 3.0  # ground-relative
+    # the same controls flown in still air at the nominal mass give another flight
+    still = certify(CASE_1, float(a.trajectory.t[-1]), a.trajectory.u, small_solver.problem, small_solver.options)
+    assert abs(still.trajectory.t[-1] - a.certificate.trajectory.t[-1]) > 0.05
+
+
+def test_a_model_that_differs_in_more_than_mass_and_wind_is_refused(small_solver):
+    other = dataclasses.replace(STILL.vehicle, rotor_inertia=0.9 * STILL.vehicle.rotor_inertia)
+    with pytest.raises(ValueError, match="model differs from the solver's in rotor_inertia") as exc:
+        small_solver.solve(CASE_1, model=ModelParams(vehicle=other))
+    assert "\n" not in str(exc.value)

@@ -44,6 +44,7 @@ True
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import enum
 import math
 import time
@@ -56,11 +57,12 @@ import casadi as ca
 import numpy as np
 
 from ..dp.problem import Problem
-from ..model import State
+from ..model import ModelParams, Param, State
 from ..model.longitudinal import control_scale, state_scale
 from ..planning import Termination, Trajectory, rollout, smooth_reference, trajectory_from_rollout
 from ..planning.planner import trajectory_cost
 from ._guess import COLD_VARIANTS, Guess, cold_guess, decision_vector, trajectory_guess
+from ._casadi_model import ENVIRONMENT, environment_values
 from ._quiet import quiet_fds
 from ._transcription import COST_SCALE, TIME_SCALE, TranscriptionLimits, build_nlp
 
@@ -617,7 +619,8 @@ class DirectSolver:
     Notes
     -----
     Building takes a few seconds (the exact Hessian of the SX graph); :attr:`setup_time_s` records it. Each
-    :meth:`solve` then only sets the parameter (the initial state) and the initial guess.
+    :meth:`solve` then only sets the parameters (the initial state, and the mass and steady wind of its
+    ``model``) and the initial guess.
 
     The transcription and the numpy model can differ where the model's implicit inflow has several solutions:
     just outside the vortex-ring ellipse the coupled thrust/inflow balance has up to three roots in tau
@@ -651,41 +654,62 @@ class DirectSolver:
         """``x0`` as a (6,) SI array; raises a one-line ValueError naming the value and the allowed range."""
         return check_initial_state(x0, self.problem, self.limits)
 
-    def constraint_values(self, w: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    def problem_for(self, model: ModelParams | None) -> Problem:
+        """The solver's problem with ``model`` (None: its own), which may differ from the problem's only in the
+        mass and the steady wind (the NLP parameters); anything else needs its own solver (ValueError)."""
+        if model is None or model == self.problem.model:
+            return self.problem
+        if not isinstance(model, ModelParams):
+            raise TypeError(f"model = {model!r}: expected an autorot.model.ModelParams")
+        mine, other = self.problem.model.vector, model.vector
+        for i in Param:
+            if i not in ENVIRONMENT and mine[i] != other[i]:
+                raise ValueError(f"model differs from the solver's in {i.name.lower()} ({other[i]!r} against "
+                                 f"{mine[i]!r}): only the mass and the wind vary per solve; build a DirectSolver "
+                                 "for this model")  # fmt: skip
+        return dataclasses.replace(self.problem, model=model)
+
+    def _parameters(self, x0: np.ndarray, problem: Problem) -> np.ndarray:
+        """The NLP parameter: the normalised initial state, then the model's mass and steady wind."""
+        return np.concatenate([np.asarray(x0, dtype=float) * state_scale(problem.model),
+                               environment_values(problem.model)])  # fmt: skip
+
+    def constraint_values(self, w: np.ndarray, x0: np.ndarray, *, model: ModelParams | None = None) -> np.ndarray:
         """The NLP's constraint vector g(w; x0) (for tests: the defects of a model-integrated guess are 0)."""
-        return np.asarray(self._constraints(w, np.asarray(x0, dtype=float) * state_scale(self.problem.model))).ravel()
+        return np.asarray(self._constraints(w, self._parameters(x0, self.problem_for(model)))).ravel()
 
-    def objective_value(self, w: np.ndarray, x0: np.ndarray) -> float:
+    def objective_value(self, w: np.ndarray, x0: np.ndarray, *, model: ModelParams | None = None) -> float:
         """The NLP's objective (the discounted stage-cost integral, unscaled) at a decision vector."""
-        return float(self._objective(w, np.asarray(x0, dtype=float) * state_scale(self.problem.model)))
+        return float(self._objective(w, self._parameters(x0, self.problem_for(model))))
 
-    def decision_vector(self, guess: Guess, *, clip: bool = True) -> np.ndarray:
+    def decision_vector(self, guess: Guess, *, clip: bool = True, model: ModelParams | None = None) -> np.ndarray:
         """A guess packed into the NLP's normalised decision vector (with its stage states and algebraic
-        variables); ``clip=False`` packs it without moving it into the bounds."""
-        return decision_vector(guess, self.problem.model, self.layout, self.limits, clip=clip)
+        variables, solved on ``model``, default the problem's); ``clip=False`` packs it without moving it into
+        the bounds."""
+        return decision_vector(guess, self.problem_for(model).model, self.layout, self.limits, clip=clip)
 
-    def _guesses(self, x0: np.ndarray, warm_start: Trajectory | None) -> list[Guess]:
+    def _guesses(self, x0: np.ndarray, warm_start: Trajectory | None, model: ModelParams) -> list[Guess]:
         n = self.options.intervals
         out: list[Guess] = []
         if warm_start is not None:
             out.append(trajectory_guess(warm_start, x0, n))
-        out += [cold_guess(x0, self.problem.model, n, v, self.limits) for v in COLD_VARIANTS]
+        out += [cold_guess(x0, model, n, v, self.limits) for v in COLD_VARIANTS]
         return out[: self.options.max_guesses]
 
-    def _run(self, w0: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, float, dict]:
+    def _run(self, w0: np.ndarray, x0: np.ndarray, problem: Problem) -> tuple[np.ndarray, float, dict]:
         """One solver run from ``w0``: (solution, scaled objective, stats); a solver exception is a failed run."""
         b = self._bounds
         try:
             with quiet_fds():
-                sol = self._solver(x0=w0, p=x0 * state_scale(self.problem.model), lbx=b["lbx"], ubx=b["ubx"],
+                sol = self._solver(x0=w0, p=self._parameters(x0, problem), lbx=b["lbx"], ubx=b["ubx"],
                                    lbg=b["lbg"], ubg=b["ubg"])  # fmt: skip
         except RuntimeError as exc:  # e.g. OSQP: "new KKT matrix is not quasidefinite"
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             return w0, math.nan, {"success": False, "return_status": f"error: {first[:200]}", "iter_count": 0}
         return np.asarray(sol["x"]).ravel(), float(sol["f"]), self._solver.stats()
 
-    def _infeasibility(self, w: np.ndarray, x0: np.ndarray) -> float:
-        g = self.constraint_values(w, x0)
+    def _infeasibility(self, w: np.ndarray, x0: np.ndarray, problem: Problem) -> float:
+        g = self.constraint_values(w, x0, model=problem.model)
         b = self._bounds
         return float(max(np.max(np.maximum(b["lbg"] - g, 0.0)), np.max(np.maximum(g - b["ubg"], 0.0))))
 
@@ -695,29 +719,33 @@ class DirectSolver:
         x = np.vstack([x0, xn / state_scale(self.problem.model)])
         return t_scaled * TIME_SCALE, x, un / control_scale(self.problem.model)
 
-    def solve(self, x0: object, *, warm_start: Trajectory | None = None) -> DirectResult:
-        """Plan a landing from ``x0`` (z m, v_x m/s, v_z m/s, theta rad, q rad/s, Omega rad/s).
+    def solve(self, x0: object, *, warm_start: Trajectory | None = None, model: ModelParams | None = None
+              ) -> DirectResult:  # fmt: skip
+        """Plan a landing from ``x0`` (z m, v_x m/s, v_z m/s, theta rad, q rad/s, Omega rad/s; ground-relative).
 
         Tries the warm start (if given) and then the cold guesses, at most ``options.max_guesses`` in all,
-        until an attempt converges and its certificate is safe.
+        until an attempt converges and its certificate is safe. ``model``: the problem's model with another
+        mass or steady wind (:meth:`problem_for`); the solution is certified on it, the touchdown limits judged
+        on the ground-relative state.
         """
         x0 = self.check_initial_state(x0)
         if warm_start is not None and not isinstance(warm_start, Trajectory):
             raise TypeError(f"warm_start = {warm_start!r}: expected an autorot.planning.Trajectory")
+        problem = self.problem_for(model)
         t_solve = time.perf_counter()
         t_cert = 0.0
         attempts: list[_Attempt] = []
         accepted: _Attempt | None = None
-        for guess in self._guesses(x0, warm_start):
-            w0 = self.decision_vector(guess)
-            w, obj, stats = self._run(w0, x0)
+        for guess in self._guesses(x0, warm_start, problem.model):
+            w0 = decision_vector(guess, problem.model, self.layout, self.limits)
+            w, obj, stats = self._run(w0, x0, problem)
             converged = bool(stats.get("success", False))
             tc = time.perf_counter()
-            cert = certify(x0, *self._controls(w, x0), self.problem, self.options) if converged else None
+            cert = certify(x0, *self._controls(w, x0), problem, self.options) if converged else None
             t_cert += time.perf_counter() - tc
             att = _Attempt(label=guess.label, converged=converged, solver_status=str(stats.get("return_status", "")),
                            iterations=int(stats.get("iter_count", 0)), w=w, objective=obj / COST_SCALE,
-                           infeasibility=self._infeasibility(w, x0), certificate=cert)  # fmt: skip
+                           infeasibility=self._infeasibility(w, x0, problem), certificate=cert)  # fmt: skip
             attempts.append(att)
             if converged and cert is not None and cert.landed_safely:
                 accepted = att
@@ -734,7 +762,7 @@ class DirectSolver:
         cert = accepted.certificate
         if cert is None:  # not converged: still say what its controls would do
             tc = time.perf_counter()
-            cert = certify(x0, *self._controls(accepted.w, x0), self.problem, self.options)
+            cert = certify(x0, *self._controls(accepted.w, x0), problem, self.options)
             t_cert += time.perf_counter() - tc
         return self._result(x0, accepted, attempts, status, cert, solve_time, t_cert)
 
@@ -763,7 +791,8 @@ class DirectSolver:
 
 def solve_direct(x0: object, *, problem: Problem | None = None, options: DirectOptions | None = None,
                  warm_start: Trajectory | None = None) -> DirectResult:  # fmt: skip
-    """Build a :class:`DirectSolver` and plan one landing from ``x0`` (SI state; see :meth:`DirectSolver.solve`).
+    """Build a :class:`DirectSolver` and plan one landing from ``x0`` (SI state; see :meth:`DirectSolver.solve`)
+    on ``problem``, whose model may carry any mass and steady wind.
 
     The result's ``setup_time_s`` is this call's build time; to plan many landings build one solver and reuse it.
     """

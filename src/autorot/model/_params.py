@@ -13,7 +13,7 @@ import numpy as np
 
 from ..vehicle import Vehicle, load_vehicle
 
-__all__ = ["ModelOptions", "ModelParams", "Param", "TORQUE_OPTIONS"]
+__all__ = ["ModelOptions", "ModelParams", "Param", "TORQUE_OPTIONS", "WIND_X_MAX", "WIND_Z_MAX"]
 
 TORQUE_OPTIONS: dict[str, int] = {"exact": 0, "paper": 1, "energy": 2}
 
@@ -51,9 +51,16 @@ class Param(IntEnum):
     BLEND_WIDTH = 27  # vortex-ring blend half-width on the ellipse metric; 0 = hard switch
     TORQUE = 28  # TORQUE_OPTIONS code
     OMEGA0 = 29
+    WIND_X = 30  # steady wind along the track, m/s, earth x (forward: a tailwind is positive)
+    WIND_Z = 31  # steady vertical wind, m/s, earth z (down: a downdraft is positive)
 
 
 N_PARAMS = len(Param)
+# the entries a still-air model's digest covers: the vector of a model without wind, so that adding the wind
+# entries left the digest of every still-air model (and of every value file solved for one) unchanged
+N_STILL_AIR = int(Param.WIND_X)
+WIND_X_MAX = 25.0  # m/s, |wind_x| allowed (about 50 kt: beyond the entries autorotation planning is made for)
+WIND_Z_MAX = 10.0  # m/s, |wind_z| allowed
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -89,12 +96,58 @@ class ModelOptions:
             raise ValueError(f"blend_width = {self.blend_width}: must be in (0, 0.5]")
 
 
+def _wind(name: str, value: object, limit: float, meaning: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+        math.isfinite(value) and -limit <= value <= limit
+    ):
+        raise ValueError(f"{name} = {value!r} m/s: must be a number in [{-limit:g}, {limit:g}] m/s ({meaning})")
+    return float(value) + 0.0  # -0.0 becomes 0.0: one still-air vector, one digest
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelParams:
-    """A vehicle together with the model options: everything the 3-DOF right-hand side needs."""
+    """A vehicle, the model options and the steady wind: everything the 3-DOF right-hand side needs.
+
+    The state stays ground-relative (the touchdown limits are ground-relative); the aerodynamics (rotor inflow,
+    fuselage drag, tail) see the air-relative velocity ``(v_x - wind_x, v_z - wind_z)``. A steady wind is a
+    Galilean change of frame, so it changes no acceleration law, only what the aerodynamics are evaluated at.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The aircraft (its ``mass`` is the gross mass the equations use).
+    options : ModelOptions
+    wind_x : float
+        Steady horizontal wind along the track, m/s, in the state's x axis: positive from behind (a tailwind),
+        negative a headwind; within +-25 m/s.
+    wind_z : float
+        Steady vertical wind, m/s, in the state's z axis (down positive: a downdraft), within +-10 m/s. A real
+        vertical wind vanishes at the ground; this one does not, so keep it for studies away from it.
+
+    Examples
+    --------
+    >>> ModelParams().digest == ModelParams(wind_x=0.0).digest != ModelParams(wind_x=-3.0).digest
+    True
+    >>> ModelParams(wind_x=40.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: wind_x = 40.0 m/s: must be a number in [-25, 25] m/s (along the track, tailwind positive)
+    """
 
     vehicle: Vehicle = field(default_factory=load_vehicle)
     options: ModelOptions = field(default_factory=ModelOptions)
+    wind_x: float = 0.0
+    wind_z: float = 0.0
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        put(self, "wind_x", _wind("wind_x", self.wind_x, WIND_X_MAX, "along the track, tailwind positive"))
+        put(self, "wind_z", _wind("wind_z", self.wind_z, WIND_Z_MAX, "vertical, downdraft positive"))
+
+    @property
+    def still_air(self) -> bool:
+        """No wind: the model of the paper (and of every value function solved before the wind entries)."""
+        return self.wind_x == 0.0 and self.wind_z == 0.0
 
     @cached_property
     def vector(self) -> np.ndarray:
@@ -131,13 +184,19 @@ class ModelParams:
         p[Param.BLEND_WIDTH] = o.blend_width if o.vrs_blend else 0.0
         p[Param.TORQUE] = TORQUE_OPTIONS[o.torque]
         p[Param.OMEGA0] = v.rotor_speed_nominal
+        p[Param.WIND_X] = self.wind_x
+        p[Param.WIND_Z] = self.wind_z
         p.setflags(write=False)
         return p
 
     @cached_property
     def digest(self) -> str:
-        """A stable sha256 of the parameter vector (goes into files that depend on the model)."""
-        return hashlib.sha256(np.ascontiguousarray(self.vector).tobytes()).hexdigest()
+        """A stable sha256 of the parameter vector (goes into files that depend on the model).
+
+        In still air the wind entries are left out, so the digest is that of the vector before they existed.
+        """
+        p = self.vector[:N_STILL_AIR] if self.still_air else self.vector
+        return hashlib.sha256(np.ascontiguousarray(p).tobytes()).hexdigest()
 
     def __hash__(self) -> int:
         return hash(self.digest)

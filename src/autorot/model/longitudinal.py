@@ -87,22 +87,35 @@ N_CONTROL = len(Control)
 # Shared equations (numpy arrays, numba scalars, CasADi symbols)
 # ---------------------------------------------------------------------------------------------------------
 @register_jitable
+def air_velocity(vx, vz, p):
+    """(v_x, v_z) relative to the air from the ground-relative ones: minus the steady wind (m/s).
+
+    The aerodynamics see only these; in still air the subtraction of 0.0 returns its operand bit for bit.
+    """
+    return vx - p[Param.WIND_X], vz - p[Param.WIND_Z]
+
+
+@register_jitable
 def hub_plane_velocities(vx, vz, theta, p):
-    """(u, w): velocities along and normal to the hub plane, w down positive (eq 11, shaft tilt included)."""
+    """(u, w): air velocities along and normal to the hub plane, w down positive (eq 11, shaft tilt included).
+
+    ``vx``, ``vz`` are air-relative (:func:`air_velocity`).
+    """
     ts = theta - p[Param.SHAFT_TILT]
     return vx * np.cos(ts) - vz * np.sin(ts), vx * np.sin(ts) + vz * np.cos(ts)
 
 
 @register_jitable
 def induced_velocity_inputs(z, vx, vz, theta, omega, p):
-    """(u, w, Omega R, kappa f_G): what the inflow solve needs from the state."""
-    u, w = hub_plane_velocities(vx, vz, theta, p)
+    """(u, w, Omega R, kappa f_G): what the inflow solve needs from the (ground-relative) state."""
+    vxa, vza = air_velocity(vx, vz, p)
+    u, w = hub_plane_velocities(vxa, vza, theta, p)
     return u, w, omega * p[Param.RADIUS], p[Param.KAPPA] * ground_effect_factor(z, p)
 
 
 @register_jitable
 def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p):
-    """All loads of eq 8 given the ideal induced velocity ``nu_m`` (m/s).
+    """All loads of eq 8 given the ideal induced velocity ``nu_m`` (m/s), at the ground-relative state.
 
     Returns ``(T, H, Q, M_Y, D_F, L_H, alpha_F, c_t, c_h, c_q, beta0, beta1c, lam, mu, nu)``: thrust, H-force (N,
     rearward positive), rotor torque (N m, positive absorbing), hub moment (N m, nose-up positive), fuselage drag
@@ -118,8 +131,9 @@ def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
     beta1c = longitudinal_flapping(theta0, theta1s, mu, lam, q, omega, p)
     c_hi = h_force_induced(theta0, theta1s, mu, lam, beta0, beta1c, p)
     c_h = h_force_profile(mu, p) + c_hi
-    speed = np.sqrt(vx * vx + vz * vz)
-    c_q = torque_coefficient(c_t, c_hi, mu, lam, nu, w, vz, speed, omega_r, p)
+    vxa, vza = air_velocity(vx, vz, p)  # the airframe loads see the air, as the rotor does
+    speed = np.sqrt(vxa * vxa + vza * vza)
+    c_q = torque_coefficient(c_t, c_hi, mu, lam, nu, w, vza, speed, omega_r, p)
     rho_a_vt2 = p[Param.RHO] * p[Param.DISC_AREA] * omega_r * omega_r
     thrust = rho_a_vt2 * c_t
     h_force = rho_a_vt2 * c_h
@@ -127,8 +141,8 @@ def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
     # articulated-rotor hub moment from the hinge offset (Padfield's centre-spring form), nose-up positive
     hub_moment = -0.5 * p[Param.HINGE_OFFSET] * p[Param.N_BLADES] * omega * omega * p[Param.BLADE_MOMENT] * beta1c
     drag = 0.5 * p[Param.RHO] * p[Param.FLAT_PLATE] * speed * speed
-    ub = vx * np.cos(theta) - vz * np.sin(theta)
-    wb = vx * np.sin(theta) + vz * np.cos(theta)
+    ub = vxa * np.cos(theta) - vza * np.sin(theta)
+    wb = vxa * np.sin(theta) + vza * np.cos(theta)
     alpha_f = np.arctan2(wb, ub)
     tail_lift = 0.5 * p[Param.RHO] * speed * speed * p[Param.HT_AREA] * p[Param.HT_SLOPE] * alpha_f
     return (
@@ -152,16 +166,21 @@ def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
 
 @register_jitable
 def derivatives_given_inflow(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p):
-    """Eq 8: the six state derivatives given the ideal induced velocity ``nu_m`` (the inflow residual = 0)."""
+    """Eq 8: the six state derivatives given the ideal induced velocity ``nu_m`` (the inflow residual = 0).
+
+    The state is ground-relative and so are z' = v_z and the accelerations (a steady wind moves the frame
+    uniformly); the loads are those of the air-relative velocity (:func:`air_velocity`).
+    """
     ld = rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p)
     thrust, h_force, torque, hub_moment, tail_lift, alpha_f = ld[0], ld[1], ld[2], ld[3], ld[5], ld[6]
     m = p[Param.MASS]
     ts = theta - p[Param.SHAFT_TILT]
-    speed = np.sqrt(vx * vx + vz * vz)
-    # D_F opposes the velocity: D cos(gamma_v) = 0.5 rho f V v_x, D sin(gamma_v) = 0.5 rho f V v_z
+    vxa, vza = air_velocity(vx, vz, p)
+    speed = np.sqrt(vxa * vxa + vza * vza)
+    # D_F opposes the air velocity: D cos(gamma_v) = 0.5 rho f V v_x, D sin(gamma_v) = 0.5 rho f V v_z
     half_rho_f_v = 0.5 * p[Param.RHO] * p[Param.FLAT_PLATE] * speed
-    vx_dot = -(thrust * np.sin(ts) + h_force * np.cos(ts) + half_rho_f_v * vx) / m
-    vz_dot = -(thrust * np.cos(ts) - h_force * np.sin(ts) + half_rho_f_v * vz) / m + p[Param.GRAVITY]
+    vx_dot = -(thrust * np.sin(ts) + h_force * np.cos(ts) + half_rho_f_v * vxa) / m
+    vz_dot = -(thrust * np.cos(ts) - h_force * np.sin(ts) + half_rho_f_v * vza) / m + p[Param.GRAVITY]
     tilt = p[Param.SHAFT_TILT]
     arm_t = p[Param.HUB_AFT] * np.cos(tilt) + p[Param.HUB_HEIGHT] * np.sin(tilt)
     arm_h = p[Param.HUB_HEIGHT] * np.cos(tilt) - p[Param.HUB_AFT] * np.sin(tilt)

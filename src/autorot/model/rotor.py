@@ -112,7 +112,8 @@ def torque_coefficient(c_t, c_hi, mu, lam, nu, w, vz, speed, omega_r, p):
     """C_Q of eq 17; positive when the rotor absorbs power.
 
     The option ``p[TORQUE]`` selects (0) the exact hub-plane torque lam C_T - mu C_Hi + profile, (1) the
-    paper's literal formula with the body w, (2) the same with the earth descent rate ``vz`` and mu = V/(Omega R).
+    paper's literal formula with the body w, (2) the same with the descent rate ``vz`` and mu = V/(Omega R)
+    (both relative to the air).
     """
     profile = p[Param.SIGMA] * p[Param.PROFILE_DRAG] / 8.0
     option = p[Param.TORQUE]
