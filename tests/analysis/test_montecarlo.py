@@ -2,6 +2,7 @@
 configuration hash, Wilson interval against published values, the closed-loop glue on the 6-DOF model."""
 
 import dataclasses
+import json
 import math
 import warnings
 
@@ -9,6 +10,11 @@ import numpy as np
 import pytest
 
 from autorot.analysis import montecarlo as mc
+from autorot.model import State as State3
+
+# the landability bound with a small budget (one guess, 300 IPOPT iterations): the easy entries land with the
+# first guess in 110-180 iterations; the hover entry is refused within the budget
+FAST_CHECK = mc.LandabilityCheck(max_iterations=300, max_guesses=1)
 
 
 def toy_flight(run: mc.RunConfig) -> mc.RunOutcome:
@@ -262,3 +268,72 @@ def test_feedback_flight_is_validated_described_and_flown():
     assert out.replans == pytest.approx((out.touchdown_t - 0.3) / 0.0532, abs=2)
     assert out.plan_time > 0.0
     assert out.min_rotor_fraction <= out.rotor_fraction
+    # the state the value function took over from, 0.3 s after the failure, and its landability
+    entry = np.array(out.entry_state)
+    # (the 3-DOF reference point is ~0.1 m above the lowest wheel, which starts at 50 m; 0.3 s lose ~0.1 m)
+    assert entry.shape == (6,) and -51.0 < entry[State3.Z] < -49.0 and 15.0 < entry[State3.VX] < 25.0
+    la = FAST_CHECK(run, out)
+    assert la.landable and la.status == "landable" and la.entry_state == out.entry_state
+    assert la.wind_along == run.wind.steady[0] and la.mass == pytest.approx(4500.0 * run.mass_factor, rel=1e-12)
+
+
+# ---------------------------------------------------------------- the landability bound
+def entry_flight(run: mc.RunConfig) -> mc.RunOutcome:
+    """A stand-in flight that hands the planner a 3-DOF entry state: even runs at the draw's height and air
+    speed (easy: 50-60 m, 18-22 m/s), odd runs in hover at 30 m, inside the H-V diagram's avoid band at 0 m/s
+    (docs/hv.md: 6.9 m to above 110 m by the direct method). Even runs are "lost" and odd ones "safe", so that
+    both sides of the comparison with the flights show."""
+    om0 = 235.0 * math.pi / 30.0
+    if run.index % 2 == 0:
+        x = (-run.height, run.speed + run.wind.steady[0], 0.0, math.radians(-3.7), 0.0, om0)
+    else:
+        x = (-30.0, 0.0, 0.0, 0.0, 0.0, om0)
+    safe = run.index % 2 == 1
+    return mc.RunOutcome(index=run.index, landed_safely=safe, cause="safe" if safe else "vz", entry_state=x)
+
+
+def test_landability_per_draw_in_a_sweep(tmp_path):
+    """Each draw's landability is checked from its entry state with its own mass and along-track wind: the easy
+    entry is landable (certified on the 3-DOF model), the hover at 30 m is not; the summary counts them against
+    the flights' verdicts and the results file keeps the column."""
+    cfg = mc.SweepConfig(runs=2, seed=4)
+    res = mc.run_sweep(cfg, entry_flight, landability=FAST_CHECK)
+    easy, hover = res.landability
+    assert easy.landable and easy.status == "landable" and easy.vz <= 2.0 and abs(easy.vx) <= 3.0
+    assert easy.min_rotor_fraction >= 0.60 and easy.touchdown_t > 0.0
+    assert not hover.landable and hover.status in ("unsafe", "not_converged")
+    for r, la in zip(res.runs, res.landability, strict=True):
+        assert la.wind_along == r.wind.steady[0] and la.mass == pytest.approx(4500.0 * r.mass_factor, rel=1e-12)
+    la = res.summary().landability
+    assert (la.landable, la.safe_of_landable, la.landable_but_lost, la.safe_not_landable) == (1, 0, (0,), 1)
+    assert la.landable_ci95 == mc.wilson_interval(1, 2) and la.safe_of_landable_ci95 == mc.wilson_interval(0, 1)
+    assert la.safe_of_landable_rate == 0.0 and sum(la.statuses.values()) == 2
+    assert "1 of 2 runs landable" in res.summary().table() and "landable but lost: 0" in res.summary().table()
+    ds = mc.load_sweep(res.write(tmp_path / "s.nc"))
+    assert [bool(b) for b in ds["landable"].values] == [True, False]
+    assert ds["landability_wind_along_mps"].values[0] == res.runs[0].wind.steady[0]
+    assert json.loads(ds.attrs["landability_summary"])["landable_but_lost"] == [0]
+    # another flight of the same draws borrows the landability; a flight with other entries cannot
+    again = mc.run_sweep(cfg, entry_flight)
+    assert again.landability is None and again.summary().landability is None
+    assert again.with_landability(res).summary().landability == la
+    with pytest.raises(ValueError, match="run 0: its entry state differs"):
+        mc.run_sweep(cfg, toy_flight).with_landability(res)
+
+
+def test_landability_without_an_entry_or_outside_the_bounds():
+    run = mc.draw_run(mc.SweepConfig(runs=1, seed=4), 0)
+    ended = mc.RunOutcome(index=0, landed_safely=False, cause="trim", message="not converged")
+    la = FAST_CHECK(run, ended)
+    assert (la.landable, la.status) == (False, "no_entry") and "trim" in la.message
+    # a rotor at 50 % is below the floor the direct method keeps: refused before any solve, one line
+    slow = mc.RunOutcome(index=0, landed_safely=False, cause="rotor",
+                         entry_state=(-50.0, 20.0, 0.0, 0.0, 0.0, 0.5 * 235.0 * math.pi / 30.0))  # fmt: skip
+    la = FAST_CHECK(run, slow)
+    assert (la.landable, la.status) == (False, "outside") and "initial omega = 50" in la.message
+    with pytest.raises(ValueError, match="rotor_floor = 1.5"):
+        mc.LandabilityCheck(rotor_floor=1.5)
+    with pytest.raises(ValueError, match="max_guesses = 0"):
+        mc.LandabilityCheck(max_guesses=0)
+    with pytest.raises(ValueError, match="landable = True with status 'unsafe'"):
+        mc.Landability(index=0, landable=True, status="unsafe")

@@ -11,8 +11,8 @@ import pytest
 ca = pytest.importorskip("casadi")
 
 from autorot.baselines._casadi_model import casadi_dynamics, environment_values  # noqa: E402
-from autorot.baselines._transcription import N_STAGES  # noqa: E402
 from autorot.baselines._guess import Guess  # noqa: E402
+from autorot.baselines._transcription import N_STAGES  # noqa: E402
 from autorot.baselines.direct import DirectOptions, DirectSolver, DirectStatus, certify  # noqa: E402
 from autorot.dp import Problem  # noqa: E402
 from autorot.model import ModelOptions, ModelParams, State, rhs  # noqa: E402
@@ -109,7 +109,7 @@ def test_one_solver_serves_any_wind_and_mass(small_solver):
 
 
 def test_a_model_that_differs_in_more_than_mass_and_wind_is_refused(small_solver):
-    other = dataclasses.replace(STILL.vehicle, rotor_inertia=0.9 * STILL.vehicle.rotor_inertia)
-    with pytest.raises(ValueError, match="model differs from the solver's in rotor_inertia") as exc:
+    other = dataclasses.replace(STILL.vehicle, flat_plate_area=4.0)
+    with pytest.raises(ValueError, match=r"model differs from the solver's in flat_plate \(4 against 3.55\)") as exc:
         small_solver.solve(CASE_1, model=ModelParams(vehicle=other))
     assert "\n" not in str(exc.value)

@@ -73,6 +73,10 @@ __all__ = [
     "CAUSES",
     "ClosedLoopFlight",
     "FTDPPlanner",
+    "LANDABILITY_STATUS",
+    "Landability",
+    "LandabilityCheck",
+    "LandabilitySummary",
     "RunConfig",
     "RunOutcome",
     "ScheduledPlanner",
@@ -313,13 +317,21 @@ class RunOutcome:
     plan_time: float = math.nan  # s, wall time of the planner
     rms_height_error: float = math.nan  # m, tracking RMS before the slow-landing reset
     replans: int = 0  # plans adopted in flight (ClosedLoopFlight.replan_rate_hz)
+    # the 3-DOF state handed to the planner at the end of the entry delay (z m, v_x m/s, v_z m/s, theta rad,
+    # q rad/s, Omega rad/s; ground-relative, x along the track); empty when the flight ended before it
+    entry_state: tuple[float, ...] = ()
     wall_time: float = math.nan  # s, wall time of the whole run (not reproducible; everything else is)
 
     def __post_init__(self) -> None:
         if self.cause not in CAUSES:
             raise ValueError(f"cause = {self.cause!r}: expected one of {', '.join(CAUSES)}")
+        if len(self.entry_state) not in (0, 6):
+            raise ValueError(f"entry_state has {len(self.entry_state)} entries: expected 6 (or none)")
 
     def columns(self) -> dict[str, Any]:
+        return {**self._flight_columns(), **entry_columns(self.entry_state)}
+
+    def _flight_columns(self) -> dict[str, Any]:
         return {
             "landed_safely": bool(self.landed_safely), "cause": self.cause, "message": self.message,
             "touchdown_t_s": self.touchdown_t, "touchdown_vxb_mps": self.vxb, "touchdown_vyb_mps": self.vyb,
@@ -329,6 +341,13 @@ class RunOutcome:
             "plan_time_s": self.plan_time, "rms_height_error_m": self.rms_height_error, "replans": self.replans,
             "wall_time_s": self.wall_time,
         }  # fmt: skip
+
+
+def entry_columns(x: tuple[float, ...]) -> dict[str, float]:
+    """The entry state's table columns in edge units (NaN when there is none)."""
+    x = tuple(x) if len(x) == 6 else (math.nan,) * 6
+    return {"entry_height_m": -x[0], "entry_vx_mps": x[1], "entry_vz_mps": x[2], "entry_theta_deg": math.degrees(x[3]),
+            "entry_q_degps": math.degrees(x[4]), "entry_rotor_rpm": x[5] * 30.0 / math.pi}  # fmt: skip
 
 
 def classify(limits: SafeLandingLimits, td, min_rotor: float) -> str:
@@ -381,8 +400,12 @@ class FTDPPlanner:
         train = getattr(v, "train", v)  # a TransformedValue holds its train
         for a in train.to_arrays().values():
             h.update(np.ascontiguousarray(a).tobytes())
-        return {"planner": "ftdp", "problem_digest": self.problem.digest, "value_sha256": h.hexdigest(),
-                "repair": None if self.repair is None else asdict(self.repair)}
+        return {
+            "planner": "ftdp",
+            "problem_digest": self.problem.digest,
+            "value_sha256": h.hexdigest(),
+            "repair": None if self.repair is None else asdict(self.repair),
+        }
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -484,12 +507,14 @@ class ClosedLoopFlight:
         if self.feedback is not None:
             return self._fly_feedback(run, vehicle, model, trim, x, min_rotor, t_start)
         x3 = three_dof_state(x, model)
+        entry = tuple(float(v) for v in x3)
         t_plan = time.perf_counter()
         try:
             trajectory = self.planner(x3)
         except (ValueError, TrimError) as exc:
             return RunOutcome(index=run.index, landed_safely=False, cause="plan_error", message=str(exc).split("\n")[0],
-                              min_rotor_fraction=min_rotor, wall_time=time.perf_counter() - t_start)  # fmt: skip
+                              min_rotor_fraction=min_rotor, entry_state=entry,
+                              wall_time=time.perf_counter() - t_start)  # fmt: skip
         plan_time = time.perf_counter() - t_plan
         replanner = None
         if self.replan_rate_hz is not None:
@@ -501,10 +526,12 @@ class ClosedLoopFlight:
                         replanner=replanner)  # fmt: skip
         except TrackerError as exc:
             return RunOutcome(index=run.index, landed_safely=False, cause="track_error", message=str(exc),
-                              min_rotor_fraction=min_rotor, plan_termination=trajectory.termination.value,
+                              min_rotor_fraction=min_rotor, entry_state=entry,
+                              plan_termination=trajectory.termination.value,
                               plan_time=plan_time, wall_time=time.perf_counter() - t_start)  # fmt: skip
         min_rotor, cause = self._verdict(res.history, min_rotor)
         return self._outcome(run, cause, res.touchdown, min_rotor, res.history.status.value, t_start, run.delay,
+                             entry_state=entry,
                              plan_termination=trajectory.termination.value, plan_time=plan_time,
                              rms_height_error=res.rms_tracking_error["height_m"],
                              replans=0 if res.replan is None else len(res.replan.adopted_t))  # fmt: skip
@@ -516,11 +543,31 @@ class ClosedLoopFlight:
         assert isinstance(planner, FTDPPlanner)  # __post_init__
         policy = planner.value  # a ValuePolicy (__post_init__)
         # as long as the plan-then-track flight may fly: the planner's 40 s limit and the extra time
-        res = fly_feedback(policy, vehicle, gains=self.gains, options=self.feedback, safe=self.limits, model=model,
-                           trim=trim, x0=x, wind=run.wind.shifted(run.delay), duration_s=40.0 + self.extra_time_s)
+        res = fly_feedback(
+            policy,
+            vehicle,
+            gains=self.gains,
+            options=self.feedback,
+            safe=self.limits,
+            model=model,
+            trim=trim,
+            x0=x,
+            wind=run.wind.shifted(run.delay),
+            duration_s=40.0 + self.extra_time_s,
+        )
         min_rotor, cause = self._verdict(res.history, min_rotor)
-        return self._outcome(run, cause, res.touchdown, min_rotor, res.history.status.value, t_start, run.delay,
-                             plan_time=res.policy_time_s / max(res.policy_calls, 1), replans=res.policy_calls)
+        return self._outcome(
+            run,
+            cause,
+            res.touchdown,
+            min_rotor,
+            res.history.status.value,
+            t_start,
+            run.delay,
+            entry_state=tuple(float(v) for v in three_dof_state(x, model)),
+            plan_time=res.policy_time_s / max(res.policy_calls, 1),
+            replans=res.policy_calls,
+        )
 
     def _verdict(self, history, min_rotor: float) -> tuple[float, str]:
         """The flight's lowest rotor speed (with the entry delay's ``min_rotor``) and its cause (:func:`classify`)."""
@@ -539,6 +586,180 @@ class ClosedLoopFlight:
         wall = time.perf_counter() - t_start
         return RunOutcome(index=run.index, landed_safely=cause == "safe", cause=cause, message=message,
                           min_rotor_fraction=min_rotor, wall_time=wall, **kw, **extra)  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------------ landability
+#: Outcomes of a landability check: a certified landing, or why there is none.
+LANDABILITY_STATUS = (
+    "landable",  # the direct method's landing, re-simulated on the 3-DOF model, is safe with the rotor floor kept
+    "unsafe",  # the optimiser converged, but the re-simulated landing breaks a limit or the rotor floor
+    "not_converged",  # no initial guess converged
+    "outside",  # the entry state (or the draw's wind) is outside what the direct method accepts
+    "no_entry",  # the flight ended before the planner took over (trim failed, touched down or blew up)
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Landability:
+    """Whether a safe landing exists from one run's entry state (:class:`LandabilityCheck`); SI, rad.
+
+    Touchdown fields are those of the certificate's re-simulation on the 3-DOF model (NaN when there is none).
+    """
+
+    index: int
+    landable: bool
+    status: str  # one of LANDABILITY_STATUS
+    message: str = ""
+    entry_state: tuple[float, ...] = ()  # the 3-DOF state it was judged from (RunOutcome.entry_state)
+    wind_along: float = math.nan  # m/s, steady wind along the track the 3-DOF model flew in (tailwind positive)
+    mass: float = math.nan  # kg
+    touchdown_t: float = math.nan  # s after the entry
+    vx: float = math.nan  # m/s, ground-relative
+    vz: float = math.nan  # m/s, down positive
+    theta: float = math.nan  # rad
+    q: float = math.nan  # rad/s
+    min_rotor_fraction: float = math.nan  # over the re-simulated landing
+    guesses: int = 0  # initial guesses tried
+    solve_time: float = math.nan  # s, wall time of the direct solve (not reproducible)
+
+    def __post_init__(self) -> None:
+        if self.status not in LANDABILITY_STATUS:
+            raise ValueError(f"status = {self.status!r}: expected one of {', '.join(LANDABILITY_STATUS)}")
+        if self.landable != (self.status == "landable"):
+            raise ValueError(f"landable = {self.landable} with status {self.status!r}")
+
+    def columns(self) -> dict[str, Any]:
+        return {
+            "landable": bool(self.landable), "landability_status": self.status, "landability_message": self.message,
+            "landability_wind_along_mps": self.wind_along, "landability_mass_kg": self.mass,
+            "landable_touchdown_t_s": self.touchdown_t, "landable_touchdown_vx_mps": self.vx,
+            "landable_touchdown_vz_mps": self.vz, "landable_touchdown_theta_deg": math.degrees(self.theta),
+            "landable_touchdown_q_degps": math.degrees(self.q),
+            "landable_min_rotor_pct": 100.0 * self.min_rotor_fraction, "landability_guesses": self.guesses,
+            "landability_solve_time_s": self.solve_time,
+        }  # fmt: skip
+
+
+# one built direct solver per process and setting (building one takes seconds; a solve ~1-5 s)
+_DIRECT_SOLVERS: dict[tuple, Any] = {}
+
+
+@dataclass(frozen=True, kw_only=True)
+class LandabilityCheck:
+    """Whether a safe landing exists from a run's entry state: a bound on what any planner can land.
+
+    For the 3-DOF state the planner was handed (:attr:`RunOutcome.entry_state`, at the end of the entry delay),
+    the direct method (:class:`autorot.baselines.direct.DirectSolver`, CasADi + IPOPT) plans a landing on the
+    3-DOF model with the run's mass and the run's steady wind projected on the track (``wind.steady[0]``: the
+    flight is northwards, tailwind positive); its controls are re-simulated open loop on that model and the
+    touchdown is judged ground-relative against the problem's limits (eqs 21, 28: v_z <= 2 m/s, |v_x| <= 3
+    m/s, |theta| <= 12 deg, |q| <= 10 deg/s) with the rotor never below ``rotor_floor``. The direct method's
+    path bounds are its defaults (|theta| <= 30 deg, |q| <= 0.5 rad/s, 20 deg/s control rates) except the
+    descent rate, bounded by the problem's box only (an entry may be climbing), and the rotor speed, kept above
+    ``rotor_floor + rotor_margin``. One solver is built per process and reused: the mass and the wind are its
+    parameters.
+
+    What the 3-DOF model does not see: the cross wind (``wind.steady[1]``), the gust, the roll and yaw axes
+    and the 6-DOF rotor's blade stall. The entry delay is in the state (the 6-DOF flew it). "Landable" is
+    a lower bound on what can be landed (the optimiser is local: "not_converged" proves nothing), and
+    it is the 3-DOF model's word, not the 6-DOF's.
+
+    Parameters
+    ----------
+    problem : Problem
+        The planning problem (its model's vehicle, limits and box; the mass and wind are the run's).
+    rotor_floor : float
+        Lowest rotor speed allowed over the landing, fraction of Omega_0 (the sweep verdict's).
+    rotor_margin : float
+        The direct method's path bound is ``rotor_floor + rotor_margin`` (its nodes keep the bound; the
+        re-simulation between them may dip by up to ~1 %).
+    intervals, max_iterations, max_guesses : int
+        The direct method's shooting intervals, IPOPT iteration limit per guess and guesses tried.
+    """
+
+    problem: Problem = field(default_factory=Problem)
+    rotor_floor: float = 0.60
+    rotor_margin: float = 0.01
+    intervals: int = 40
+    max_iterations: int = 1000
+    max_guesses: int = 4
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.problem, Problem):
+            raise ValueError(f"problem = {self.problem!r}: expected an autorot.dp.Problem")
+        put = object.__setattr__
+        put(self, "rotor_floor", _check("rotor_floor", self.rotor_floor, 0.05, 1.0, "x Omega0"))
+        put(self, "rotor_margin", _check("rotor_margin", self.rotor_margin, 0.0, 0.2, "x Omega0"))
+        for name, lo, hi in (("intervals", 4, 2000), ("max_iterations", 1, 100000), ("max_guesses", 1, 5)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"{name} = {v!r}: must be an integer in [{lo}, {hi}]")
+
+    def describe(self) -> dict[str, Any]:
+        return {"method": "direct (CasADi/IPOPT) on the 3-DOF model, certified by re-simulation",
+                "problem_digest": self.problem.digest, "rotor_floor": self.rotor_floor,
+                "rotor_margin": self.rotor_margin, "intervals": self.intervals,
+                "max_iterations": self.max_iterations, "max_guesses": self.max_guesses}  # fmt: skip
+
+    def solver(self):
+        """This process's :class:`~autorot.baselines.direct.DirectSolver` for the setting (built on first use)."""
+        from ..baselines.direct import DirectOptions, DirectSolver
+
+        key = (self.problem.digest, self.rotor_floor, self.rotor_margin, self.intervals, self.max_iterations,
+               self.max_guesses)  # fmt: skip
+        if key not in _DIRECT_SOLVERS:
+            # the descent rate bounded only by the problem's box: an entry may climb (v_z < 0) after the scatter
+            vz_lo, vz_hi = self.problem.vz_range
+            options = DirectOptions(intervals=self.intervals, max_iterations=self.max_iterations,
+                                    max_guesses=self.max_guesses, descent_rate_min=vz_lo, descent_rate_max=vz_hi,
+                                    rotor_speed_min=min(self.rotor_floor + self.rotor_margin, 1.0))  # fmt: skip
+            _DIRECT_SOLVERS[key] = DirectSolver(self.problem, options)
+        return _DIRECT_SOLVERS[key]
+
+    def model_for(self, run: RunConfig):
+        """The 3-DOF model of ``run``: the problem's, with the run's mass and along-track steady wind."""
+        from ..model import ModelParams
+
+        m = self.problem.model
+        return ModelParams(vehicle=replace(m.vehicle, mass=m.vehicle.mass * run.mass_factor), options=m.options,
+                           wind_x=float(run.wind.steady[0]))  # fmt: skip
+
+    def __call__(self, run: RunConfig, outcome: RunOutcome) -> Landability:
+        """The landability of ``run`` from the entry state its flight recorded in ``outcome``."""
+        entry = tuple(outcome.entry_state)
+        mass = self.problem.model.vehicle.mass * run.mass_factor
+        base = {"index": run.index, "entry_state": entry, "wind_along": float(run.wind.steady[0]), "mass": mass}
+        if len(entry) != 6:
+            return Landability(landable=False, status="no_entry", message=f"the flight ended before the planner "
+                               f"took over ({outcome.cause}: {outcome.message})", **base)  # fmt: skip
+        t0 = time.perf_counter()
+        try:
+            model = self.model_for(run)
+            solver = self.solver()
+            x0 = solver.check_initial_state(np.array(entry))
+        except ValueError as exc:
+            return Landability(landable=False, status="outside", message=str(exc).split("\n")[0], **base)
+        res = solver.solve(x0, model=model)
+        cert = res.certificate
+        floor_kept = cert.min_rotor_speed >= self.rotor_floor
+        if res.landed_safely and floor_kept:
+            status = "landable"
+        elif res.status.value == "not_converged":
+            status = "not_converged"
+        else:
+            status = "unsafe"
+        message = res.status.message
+        if res.landed_safely and not floor_kept:
+            message = (f"the re-simulated touchdown is inside the limits, but the rotor fell to "
+                       f"{100 * cert.min_rotor_speed:.1f} % (floor {100 * self.rotor_floor:g} %)")  # fmt: skip
+        td = cert.touchdown
+        kw: dict[str, Any] = {}
+        if td is not None:
+            kw = {"touchdown_t": float(cert.trajectory.t[-1]), "vx": float(td[1]), "vz": float(td[2]),
+                  "theta": float(td[3]), "q": float(td[4])}  # fmt: skip
+        return Landability(landable=status == "landable", status=status, message=message,
+                           min_rotor_fraction=cert.min_rotor_speed, guesses=res.guesses_needed,
+                           solve_time=time.perf_counter() - t0, **base, **kw)  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------------------ executors
@@ -592,20 +813,23 @@ def worker_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("spawn")
 
 
-def _fly(flight: Callable[[RunConfig], RunOutcome], config: SweepConfig, index: int, one_thread: bool = False
-         ) -> RunOutcome:  # fmt: skip
-    """Run ``index`` of the sweep. ``one_thread``: numba on one thread for the run (in a pool or on a cluster,
-    whose workers already keep every core busy, a single state's greedy search would otherwise share its
-    candidates among more threads than there are cores); the thread's setting is restored afterwards."""
+def _fly(flight: Callable[[RunConfig], RunOutcome], config: SweepConfig, index: int, one_thread: bool = False,
+         landability: LandabilityCheck | None = None) -> tuple[RunOutcome, Landability | None]:  # fmt: skip
+    """Run ``index`` of the sweep, and its landability check from the run's entry state when one is given.
+
+    ``one_thread``: numba on one thread for the run (in a pool or on a cluster, whose workers already keep every
+    core busy, a single state's greedy search would otherwise share its candidates among more threads than there
+    are cores); the thread's setting is restored afterwards."""
     threads = numba.get_num_threads()
     numba.set_num_threads(1 if one_thread else threads)
+    run = draw_run(config, index)
     try:
-        out = flight(draw_run(config, index))
+        out = flight(run)
     finally:
         numba.set_num_threads(threads)
     if not isinstance(out, RunOutcome) or out.index != index:
         raise TypeError(f"flight returned {out!r} for run {index}: need a RunOutcome with index {index}")
-    return out
+    return out, None if landability is None else landability(run, out)
 
 
 # ------------------------------------------------------------------------------------------------ results
@@ -621,14 +845,44 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
 
 
 @dataclass(frozen=True, kw_only=True)
+class LandabilitySummary:
+    """How many runs could be landed at all (:class:`LandabilityCheck`), and how many of those were.
+
+    ``safe_of_landable`` counts the runs that are both landable and safe; its rate is over the landable runs.
+    ``landable_but_lost`` lists the landable runs that did not land safely (by index), ``safe_not_landable``
+    counts safe runs the bound did not find landable (the 3-DOF model or the local optimiser missed them).
+    """
+
+    landable: int
+    landable_rate: float
+    landable_ci95: tuple[float, float]
+    safe_of_landable: int
+    safe_of_landable_rate: float | None  # None when no run is landable
+    safe_of_landable_ci95: tuple[float, float] | None
+    landable_but_lost: tuple[int, ...]
+    safe_not_landable: int
+    statuses: dict[str, int]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"landable": self.landable, "landable_rate": self.landable_rate,
+                "landable_ci95": list(self.landable_ci95), "safe_of_landable": self.safe_of_landable,
+                "safe_of_landable_rate": self.safe_of_landable_rate,
+                "safe_of_landable_ci95": None if (ci := self.safe_of_landable_ci95) is None else list(ci),
+                "landable_but_lost": list(self.landable_but_lost), "safe_not_landable": self.safe_not_landable,
+                "landability_statuses": dict(self.statuses)}  # fmt: skip
+
+
+@dataclass(frozen=True, kw_only=True)
 class SweepSummary:
-    """Safe-landing rate with its 95 % Wilson interval and the failure causes counted."""
+    """Safe-landing rate with its 95 % Wilson interval, the failure causes counted and, when the sweep checked
+    it, the landability bound (:class:`LandabilitySummary`)."""
 
     runs: int
     safe: int
     safe_rate: float
     ci95: tuple[float, float]
     failures: dict[str, int]
+    landability: LandabilitySummary | None = None
 
     def table(self) -> str:
         lines = [f"{self.safe} of {self.runs} runs landed safely: {100 * self.safe_rate:.1f} % "
@@ -636,33 +890,79 @@ class SweepSummary:
         if self.failures:
             lines.append("  failure cause      runs")
             lines += [f"  {k:<16s} {v:6d}" for k, v in self.failures.items()]
+        if (la := self.landability) is not None:
+            lines.append(f"{la.landable} of {self.runs} runs landable (direct method, 3-DOF): "
+                         f"{100 * la.landable_rate:.1f} % ({100 * la.landable_ci95[0]:.1f} - "
+                         f"{100 * la.landable_ci95[1]:.1f} %)")  # fmt: skip
+            if la.safe_of_landable_ci95 is not None:
+                lo, hi = la.safe_of_landable_ci95
+                lines.append(f"safe / landable: {la.safe_of_landable} of {la.landable} = "
+                             f"{100 * la.safe_of_landable_rate:.1f} % ({100 * lo:.1f} - {100 * hi:.1f} %)")  # fmt: skip
+            lost = ", ".join(str(i) for i in la.landable_but_lost) or "none"
+            lines.append(f"landable but lost: {lost}")
+            lines.append(f"safe but not found landable: {la.safe_not_landable}")
         return "\n".join(lines)
 
 
 @dataclass(frozen=True, kw_only=True)
 class SweepResult:
-    """A finished sweep: the configuration, each run's draw and outcome (ordered by index), the flight."""
+    """A finished sweep: the configuration, each run's draw and outcome (ordered by index), the flight and, when
+    it was checked, each run's landability (:class:`LandabilityCheck`) with the check's description."""
 
     config: SweepConfig
     runs: tuple[RunConfig, ...]
     outcomes: tuple[RunOutcome, ...]
     flight: dict[str, Any]
     wall_time_s: float
+    landability: tuple[Landability, ...] | None = None
+    landability_check: dict[str, Any] | None = None
 
     def summary(self) -> SweepSummary:
         n = len(self.outcomes)
         safe = sum(o.landed_safely for o in self.outcomes)
         counts = Counter(o.cause for o in self.outcomes if not o.landed_safely)
         failures = {c: counts[c] for c in CAUSES if counts[c]}
-        return SweepSummary(runs=n, safe=safe, safe_rate=safe / n, ci95=wilson_interval(safe, n), failures=failures)
+        return SweepSummary(runs=n, safe=safe, safe_rate=safe / n, ci95=wilson_interval(safe, n), failures=failures,
+                            landability=self._landability_summary())  # fmt: skip
+
+    def _landability_summary(self) -> LandabilitySummary | None:
+        if self.landability is None:
+            return None
+        n = len(self.outcomes)
+        pairs = list(zip(self.outcomes, self.landability, strict=True))
+        landable = sum(la.landable for _, la in pairs)
+        both = sum(la.landable and o.landed_safely for o, la in pairs)
+        counts = Counter(la.status for la in self.landability)
+        return LandabilitySummary(
+            landable=landable, landable_rate=landable / n, landable_ci95=wilson_interval(landable, n),
+            safe_of_landable=both, safe_of_landable_rate=both / landable if landable else None,
+            safe_of_landable_ci95=wilson_interval(both, landable) if landable else None,
+            landable_but_lost=tuple(o.index for o, la in pairs if la.landable and not o.landed_safely),
+            safe_not_landable=sum(o.landed_safely and not la.landable for o, la in pairs),
+            statuses={k: counts[k] for k in LANDABILITY_STATUS if counts[k]},
+        )  # fmt: skip
+
+    def with_landability(self, other: SweepResult) -> SweepResult:
+        """This sweep with the landability ``other`` checked on the same draws (another flight of the same
+        configuration: the entry, flown with frozen controls, is the same); ValueError if an entry differs."""
+        if other.landability is None:
+            raise ValueError("the other sweep has no landability to lend")
+        if other.config.digest != self.config.digest:
+            raise ValueError("the other sweep was drawn from another configuration")
+        for o, la in zip(self.outcomes, other.landability, strict=True):
+            if tuple(o.entry_state) != tuple(la.entry_state):
+                raise ValueError(f"run {o.index}: its entry state differs from the one its landability was judged "
+                                 "from")  # fmt: skip
+        return replace(self, landability=other.landability, landability_check=other.landability_check)
 
     def to_dataset(self):
         """The runs as an ``xarray.Dataset`` on dimension ``run``; configuration, hash and summary in the attrs."""
         import xarray as xr
 
         cols: dict[str, list] = {}
-        for r, o in zip(self.runs, self.outcomes, strict=True):
-            for k, v in {**r.columns(), **o.columns()}.items():
+        lands = self.landability if self.landability is not None else (None,) * len(self.runs)
+        for r, o, la in zip(self.runs, self.outcomes, lands, strict=True):
+            for k, v in {**r.columns(), **o.columns(), **({} if la is None else la.columns())}.items():
                 cols.setdefault(k, []).append(v)
         data = {k: ("run", np.asarray(v, dtype=str if isinstance(v[0], str) else None)) for k, v in cols.items()}
         s = self.summary()
@@ -677,6 +977,10 @@ class SweepResult:
             "ci95_high": s.ci95[1],
             "wall_time_s": self.wall_time_s,
         }
+        if (la := s.landability) is not None:
+            attrs["landability_check"] = json.dumps(self.landability_check, sort_keys=True)
+            attrs["landability_summary"] = json.dumps(la.to_dict(), sort_keys=True)
+            attrs["landable_rate"] = la.landable_rate
         return xr.Dataset(data, coords={"run": np.array([r.index for r in self.runs], dtype=np.int32)}, attrs=attrs)
 
     def write(self, path: str | os.PathLike) -> Path:
@@ -713,6 +1017,7 @@ def run_sweep(
     flight: Callable[[RunConfig], RunOutcome],
     *,
     executor: cf.Executor | None = None,
+    landability: LandabilityCheck | None = None,
     progress: bool = False,
     progress_file=None,
 ) -> SweepResult:
@@ -726,6 +1031,9 @@ def run_sweep(
         (e.g. :class:`ClosedLoopFlight`).
     executor : concurrent.futures.Executor, optional
         Where the runs go (:func:`sweep_executor`); ``None``: :class:`SerialExecutor`.
+    landability : LandabilityCheck, optional
+        Also check, after each flight and in the same worker, whether a safe landing exists from the run's entry
+        state (the direct method: ~1-6 s a run, needs the ``[direct]`` extra).
     progress : bool
         A tqdm bar on ``progress_file`` (default stderr).
     """
@@ -734,15 +1042,19 @@ def run_sweep(
     executor = SerialExecutor() if executor is None else executor
     t0 = time.perf_counter()
     outcomes: dict[int, RunOutcome] = {}
+    lands: dict[int, Landability | None] = {}
     bar = tqdm(total=config.runs, unit="run", desc="sweep", file=progress_file or sys.stderr, disable=not progress)
     try:
         one_thread = not isinstance(executor, SerialExecutor)
-        futures = {executor.submit(_fly, flight, config, i, one_thread): i for i in range(config.runs)}
+        futures = {executor.submit(_fly, flight, config, i, one_thread, landability): i for i in range(config.runs)}
         for fut in cf.as_completed(futures):
-            out = fut.result()
-            outcomes[futures[fut]] = out
+            i = futures[fut]
+            outcomes[i], lands[i] = fut.result()
             bar.update(1)
-            bar.set_postfix(safe=sum(o.landed_safely for o in outcomes.values()))
+            post = {"safe": sum(o.landed_safely for o in outcomes.values())}
+            if landability is not None:
+                post["landable"] = sum(bool(la and la.landable) for la in lands.values())
+            bar.set_postfix(post)
     finally:
         bar.close()
     describe = getattr(flight, "describe", None)
@@ -752,4 +1064,6 @@ def run_sweep(
         outcomes=tuple(outcomes[i] for i in range(config.runs)),
         flight=describe() if callable(describe) else {"flight": repr(flight)},
         wall_time_s=time.perf_counter() - t0,
+        landability=None if landability is None else tuple(lands[i] for i in range(config.runs)),  # type: ignore[misc]
+        landability_check=None if landability is None else landability.describe(),
     )

@@ -61,8 +61,8 @@ from ..model import ModelParams, Param, State
 from ..model.longitudinal import control_scale, state_scale
 from ..planning import Termination, Trajectory, rollout, smooth_reference, trajectory_from_rollout
 from ..planning.planner import trajectory_cost
-from ._guess import COLD_VARIANTS, Guess, cold_guess, decision_vector, trajectory_guess
 from ._casadi_model import ENVIRONMENT, environment_values
+from ._guess import COLD_VARIANTS, Guess, cold_guess, decision_vector, trajectory_guess
 from ._quiet import quiet_fds
 from ._transcription import COST_SCALE, TIME_SCALE, TranscriptionLimits, build_nlp
 
@@ -664,8 +664,8 @@ class DirectSolver:
         mine, other = self.problem.model.vector, model.vector
         for i in Param:
             if i not in ENVIRONMENT and mine[i] != other[i]:
-                raise ValueError(f"model differs from the solver's in {i.name.lower()} ({other[i]!r} against "
-                                 f"{mine[i]!r}): only the mass and the wind vary per solve; build a DirectSolver "
+                raise ValueError(f"model differs from the solver's in {i.name.lower()} ({other[i]:.6g} against "
+                                 f"{mine[i]:.6g}): only the mass and the wind vary per solve; build a DirectSolver "
                                  "for this model")  # fmt: skip
         return dataclasses.replace(self.problem, model=model)
 
