@@ -1,13 +1,19 @@
 """Monte-Carlo sweep of the closed loop (plan, then 6-DOF + ADRC tracker): safe rate, Wilson CI, causes, timing.
 
     python benchmarks/sweep.py [--runs 200] [--workers 2] [--scheduler tcp://host:8786] [--planner ftdp|scheduled]
-                               [--value FILE] [--seed 0] [--replan-rate 10] [--feedback] [--rotor-floor 60]
-                               [--gains FILE] [--plot sweep.png]
+                               [--value FILE] [--seed 0] [--replan-rate 10] [--feedback] [--landability]
+                               [--rotor-floor 60] [--gains FILE] [--plot sweep.png]
 
 With --replan-rate and/or --feedback the same runs (the same seed: the same draws) are flown again, replanning at
 that rate and/or under the value function's feedback (autorot.tracking.feedback), and compared run by run with
 the open-loop flights. The verdict's rotor floor is --rotor-floor (default 60 %, the planning box); every summary
 also counts the runs that are safe with the paper's 70 % floor.
+
+With --landability each draw is also checked for a safe landing from the state the planner is handed
+(autorot.analysis.montecarlo.LandabilityCheck: the direct method on the 3-DOF model with the draw's mass and
+along-track steady wind, certified by re-simulation), once, in the first flight's workers; every flight's summary
+then reports landable, safe / landable (Wilson intervals) and the landable draws it lost. It adds ~3-10 s a draw
+(an unlandable one costs its guesses' full iteration budget).
 
 Writes the runs to benchmarks/results/sweep-<planner>[-replan|-feedback].nc and the summary to
 benchmarks/results/sweep-<planner>[-replan][-feedback].json.
@@ -40,7 +46,8 @@ def _summary(res, args, config) -> dict:
             "rotor_floor_pct": args.rotor_floor, "safe_with_70pct_rotor_floor": strict,
             "wall_time_s": res.wall_time_s, "median_run_wall_s": per_run[len(per_run) // 2], "workers": args.workers,
             "scheduler": args.scheduler, "config": config.to_dict(), "config_hash": config.digest,
-            "flight": res.flight}  # fmt: skip
+            "flight": res.flight, **({} if s.landability is None else {**s.landability.to_dict(),
+            "landability_check": res.landability_check})}  # fmt: skip
 
 
 def paired(open_loop, other, name: str = "replan") -> dict:
@@ -64,20 +71,24 @@ def main() -> None:
     ap.add_argument("--replan-rate", type=float, metavar="HZ",
                     help="also fly the same runs replanning at this rate, and compare run by run")  # fmt: skip
     ap.add_argument("--feedback", action="store_true",
-                    help="also fly the same runs under the value function's feedback, and compare run by run")
+                    help="also fly the same runs under the value function's feedback, and compare them run by "
+                    "run")  # fmt: skip
+    ap.add_argument("--landability", action="store_true",
+                    help="also check each draw for a safe landing by the direct method (needs casadi)")  # fmt: skip
     ap.add_argument("--rotor-floor", type=float, default=60.0, metavar="PCT",
-                    help="rotor-speed floor of the verdict, %% of nominal (default 60)")
+                    help="rotor-speed floor of the verdict, %% of nominal (default 60)")  # fmt: skip
     ap.add_argument("--gains", help="tracker gain set (TOML; default: the packaged one)")
     ap.add_argument("--plot")
     args = ap.parse_args()
     config = mc.SweepConfig(runs=args.runs, seed=args.seed)
+    problem = _problem("s58")
     if args.planner == "ftdp":
-        problem = _problem("s58")
-        planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value))
+        planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value, "sweep")[0])
     else:
         planner = mc.ScheduledPlanner()
     gains = _gains_for(args.gains)
     limits = _limits_for(args.rotor_floor)
+    landability = mc.LandabilityCheck(problem=problem, rotor_floor=limits.rotor) if args.landability else None
     if args.feedback and args.planner != "ftdp":
         ap.error("--feedback flies the FT-DP value function (--planner ftdp)")
     modes: dict[str, dict] = {"open_loop": {}}
@@ -91,8 +102,12 @@ def main() -> None:
     for mode, kw in modes.items():
         suffix = "" if mode == "open_loop" else f"-{mode}"
         flight = mc.ClosedLoopFlight(planner=planner, gains=gains, limits=limits, **kw)
+        first = next(iter(sweeps.values()), None)
         with mc.sweep_executor(args.scheduler, args.workers) as ex:
-            res = mc.run_sweep(config, flight, executor=ex, progress=True)
+            res = mc.run_sweep(config, flight, executor=ex, progress=True,
+                               landability=landability if first is None else None)  # fmt: skip
+        if landability is not None and first is not None:  # the same draws and entries: checked once
+            res = res.with_landability(first)
         res.write(results / f"{stem}{suffix}.nc")
         if args.plot:
             from autorot.plotting import plot_sweep

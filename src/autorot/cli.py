@@ -998,12 +998,15 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
             raise UserError(f"{exc}: give --out FILE") from None
     if importlib.util.find_spec("xarray") is None:  # before any slow work
         raise UserError("writing the results needs xarray: pip install 'autorot[dist]'")
+    if args.landability and importlib.util.find_spec("casadi") is None:
+        raise UserError("--landability needs the direct method's CasADi: pip install 'autorot[direct]'")
     gains = _gains_for(args.gains)  # before any slow work
+    problem = _problem(args.vehicle)
     if args.planner == "ftdp":
-        problem = _problem(args.vehicle)
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value, "sweep")[0])
     else:
         planner = mc.ScheduledPlanner()
+    landability = mc.LandabilityCheck(problem=problem, rotor_floor=limits.rotor) if args.landability else None
     from .tracking.feedback import FeedbackOptions
 
     flight = mc.ClosedLoopFlight(planner=planner, vehicle=args.vehicle, replan_rate_hz=args.replan_rate,
@@ -1014,7 +1017,8 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         sys.stderr.write(f"autorot sweep: starting {n} worker process{'es' if n > 1 else ''}; each loads the kernels "
                          "once (~30 s) before its first run\n")  # fmt: skip
     with mc.sweep_executor(args.scheduler, args.workers) as executor:
-        result = mc.run_sweep(config, flight, executor=executor, progress=not args.no_progress)
+        result = mc.run_sweep(config, flight, executor=executor, landability=landability,
+                              progress=not args.no_progress)  # fmt: skip
     writes = [("--out", lambda: result.write(out))]
     if args.plot:
         from .plotting import plot_sweep
@@ -1025,6 +1029,8 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     written = not any(f.startswith("--out") for f in failed)
     r = {"runs": s.runs, "safe_rate": s.safe_rate, "ci95": list(s.ci95), "failures": s.failures,
          "path": str(out) if written else None, "wall_time_s": result.wall_time_s}  # fmt: skip
+    if s.landability is not None:
+        r.update(s.landability.to_dict())
     _emit(r, args.json, lambda r: f"{s.table()}\n  results: {r['path'] or 'NOT written'} ({r['wall_time_s']:.0f} s)")
     _fail_after_output(failed)
 
@@ -1053,6 +1059,11 @@ def _add_sweep(sub) -> None:
     p.add_argument("--feedback", action="store_true",
                    help="fly the value function's greedy policy as feedback instead of tracking a plan (see autorot "
                         "track --feedback)")  # fmt: skip
+    p.add_argument("--landability", action="store_true",
+                   help="also check each run for a safe landing from the state the planner is handed: the direct "
+                        "method on the 3-DOF model with the run's mass and along-track steady wind, certified by "
+                        "re-simulation (~3-10 s a run; needs the [direct] extra); reports landable, safe / "
+                        "landable and the landable runs lost")  # fmt: skip
     p.add_argument("--rotor-floor", type=_finite_float, default=60.0, metavar="PCT", help=ROTOR_FLOOR_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     p.add_argument("--gains", help=GAINS_HELP)

@@ -688,7 +688,7 @@ class LandabilityCheck:
         if not isinstance(self.problem, Problem):
             raise ValueError(f"problem = {self.problem!r}: expected an autorot.dp.Problem")
         put = object.__setattr__
-        put(self, "rotor_floor", _check("rotor_floor", self.rotor_floor, 0.05, 1.0, "x Omega0"))
+        put(self, "rotor_floor", _check("rotor_floor", self.rotor_floor, 1e-3, 1.0, "x Omega0"))
         put(self, "rotor_margin", _check("rotor_margin", self.rotor_margin, 0.0, 0.2, "x Omega0"))
         for name, lo, hi in (("intervals", 4, 2000), ("max_iterations", 1, 100000), ("max_guesses", 1, 5)):
             v = getattr(self, name)
