@@ -2,7 +2,7 @@
 
     python benchmarks/sweep.py [--runs 200] [--workers 2] [--scheduler tcp://host:8786] [--planner ftdp|scheduled]
                                [--value FILE] [--seed 0] [--replan-rate 10] [--feedback] [--landability]
-                               [--rotor-floor 60] [--gains FILE] [--plot sweep.png]
+                               [--rotor-floor 60] [--gains FILE] [--plot sweep.png] [--results DIR]
 
 With --replan-rate and/or --feedback the same runs (the same seed: the same draws) are flown again, replanning at
 that rate and/or under the value function's feedback (autorot.tracking.feedback), and compared run by run with
@@ -16,7 +16,7 @@ then reports landable, safe / landable (Wilson intervals) and the landable draws
 (an unlandable one costs its guesses' full iteration budget).
 
 Writes the runs to benchmarks/results/sweep-<planner>[-replan|-feedback].nc and the summary to
-benchmarks/results/sweep-<planner>[-replan][-feedback].json.
+benchmarks/results/sweep-<planner>[-replan][-feedback].json (--results: another folder, e.g. for a trial).
 A closed-loop run costs ~5 s on one core here (6-DOF trim ~3 s, ~10 s of flight), so 200 runs take ~10 min on
 two workers.
 """
@@ -46,8 +46,15 @@ def _summary(res, args, config) -> dict:
             "rotor_floor_pct": args.rotor_floor, "safe_with_70pct_rotor_floor": strict,
             "wall_time_s": res.wall_time_s, "median_run_wall_s": per_run[len(per_run) // 2], "workers": args.workers,
             "scheduler": args.scheduler, "config": config.to_dict(), "config_hash": config.digest,
-            "flight": res.flight, **({} if s.landability is None else {**s.landability.to_dict(),
-            "landability_check": res.landability_check})}  # fmt: skip
+            "flight": res.flight, **({} if s.landability is None else _landability(res, s.landability))}  # fmt: skip
+
+
+def _landability(res, la) -> dict:
+    """The landability summary, its check's settings and the direct solves' wall times (s; NaN-free ones)."""
+    times = sorted(x.solve_time for x in res.landability if x.solve_time == x.solve_time)
+    return {**la.to_dict(), "landability_check": res.landability_check,
+            "landability_solve_s_median": times[len(times) // 2] if times else None,
+            "landability_solve_s_max": times[-1] if times else None}  # fmt: skip
 
 
 def paired(open_loop, other, name: str = "replan") -> dict:
@@ -79,6 +86,8 @@ def main() -> None:
                     help="rotor-speed floor of the verdict, %% of nominal (default 60)")  # fmt: skip
     ap.add_argument("--gains", help="tracker gain set (TOML; default: the packaged one)")
     ap.add_argument("--plot")
+    ap.add_argument("--results", type=Path, default=Path(__file__).parent / "results",
+                    help="folder of the results files (default benchmarks/results)")  # fmt: skip
     args = ap.parse_args()
     config = mc.SweepConfig(runs=args.runs, seed=args.seed)
     problem = _problem("s58")
@@ -96,7 +105,8 @@ def main() -> None:
         modes["replan"] = {"replan_rate_hz": args.replan_rate}
     if args.feedback:
         modes["feedback"] = {"feedback": FeedbackOptions()}
-    results = Path(__file__).parent / "results"
+    results = args.results
+    results.mkdir(parents=True, exist_ok=True)
     stem = f"sweep-{args.planner}"
     out, sweeps = {}, {}
     for mode, kw in modes.items():

@@ -168,3 +168,28 @@ def test_bad_wind_is_one_line_naming_the_value_and_the_range(kwargs, needle):
     with pytest.raises(ValueError, match=needle) as exc:
         ModelParams(**kwargs)
     assert "\n" not in str(exc.value)
+
+
+# ---------------------------------------------------------------- the compiled planner kernels see the wind
+def test_compiled_greedy_search_in_wind_equals_the_numpy_path(rng):
+    """The planner's compiled semi-Lagrangian search (planning._fast_policy, built on the model's numba
+    functions and the parameter vector) equals the numpy reference sl_bellman on a problem in a headwind with
+    8 % more mass (tolerance 1e-10 relative as in tests/planning/test_fast_policy.py: the train contraction's
+    summation order), and differs from the still-air search."""
+    from autorot.dp.semilag import SemiLagrangian, sl_bellman
+    from autorot.ft import FunctionTrain, Grid
+    from autorot.planning._fast_policy import CompiledSLPolicy
+
+    heavy = dataclasses.replace(P.vehicle, mass=1.08 * P.vehicle.mass)
+    windy, still = Problem(model=ModelParams(vehicle=heavy, wind_x=-4.0)), Problem()
+    lo, hi = np.asarray(still.lower), np.asarray(still.upper)
+    grid = Grid(nodes=[np.linspace(a, b, 5) for a, b in zip(lo, hi, strict=True)])
+    r = [1, 3, 3, 3, 3, 3, 1]
+    train = FunctionTrain(grid=grid, cores=[rng.uniform(0.2, 1.0, (r[k], 5, r[k + 1])) for k in range(6)])
+    x = rng.uniform(lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo), (60, 6))
+    scheme = SemiLagrangian()
+    q_ref, _, _ = sl_bellman(windy, x, train.evaluate, scheme=scheme)
+    q, _, _ = CompiledSLPolicy(windy, train, scheme).bellman(x)
+    np.testing.assert_allclose(q, q_ref, rtol=1e-10, atol=0.0)
+    q_still, _, _ = CompiledSLPolicy(still, train, scheme).bellman(x)
+    assert np.max(np.abs(q_still - q) / np.abs(q)) > 1e-3
