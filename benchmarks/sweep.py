@@ -2,12 +2,13 @@
 
     python benchmarks/sweep.py [--runs 200] [--workers 2] [--scheduler tcp://host:8786] [--planner ftdp|scheduled]
                                [--value FILE] [--seed 0] [--replan-rate 10] [--feedback] [--landability]
-                               [--rotor-floor 60] [--gains FILE] [--plot sweep.png] [--results DIR]
+                               [--no-open-loop] [--rotor-floor 60] [--gains FILE] [--plot sweep.png]
+                               [--results DIR]
 
 With --replan-rate and/or --feedback the same runs (the same seed: the same draws) are flown again, replanning at
 that rate and/or under the value function's feedback (autorot.tracking.feedback), and compared run by run with
-the open-loop flights. The verdict's rotor floor is --rotor-floor (default 60 %, the planning box); every summary
-also counts the runs that are safe with the paper's 70 % floor.
+the open-loop flights (--no-open-loop: only those flights). The verdict's rotor floor is --rotor-floor (default
+60 %, the planning box); every summary also counts the runs that are safe with the paper's 70 % floor.
 
 With --landability each draw is also checked for a safe landing from the state the planner is handed
 (autorot.analysis.montecarlo.LandabilityCheck: the direct method on the 3-DOF model with the draw's mass and
@@ -80,6 +81,8 @@ def main() -> None:
     ap.add_argument("--feedback", action="store_true",
                     help="also fly the same runs under the value function's feedback, and compare them run by "
                     "run")  # fmt: skip
+    ap.add_argument("--no-open-loop", action="store_true",
+                    help="fly only the --replan-rate and/or --feedback flights, not the tracked plans")  # fmt: skip
     ap.add_argument("--landability", action="store_true",
                     help="also check each draw for a safe landing by the direct method (needs casadi)")  # fmt: skip
     ap.add_argument("--rotor-floor", type=float, default=60.0, metavar="PCT",
@@ -100,7 +103,9 @@ def main() -> None:
     landability = mc.LandabilityCheck(problem=problem, rotor_floor=limits.rotor) if args.landability else None
     if args.feedback and args.planner != "ftdp":
         ap.error("--feedback flies the FT-DP value function (--planner ftdp)")
-    modes: dict[str, dict] = {"open_loop": {}}
+    if args.no_open_loop and not (args.feedback or args.replan_rate is not None):
+        ap.error("--no-open-loop needs --feedback or --replan-rate (a flight to fly)")
+    modes: dict[str, dict] = {} if args.no_open_loop else {"open_loop": {}}
     if args.replan_rate is not None:
         modes["replan"] = {"replan_rate_hz": args.replan_rate}
     if args.feedback:
@@ -130,11 +135,13 @@ def main() -> None:
         sys.stdout.write(f"{label}: {res.summary().table()}\n  safe with the 70 % rotor floor: "
                          f"{out[mode]['safe_with_70pct_rotor_floor']}; {res.wall_time_s:.0f} s wall\n")  # fmt: skip
     for mode in sweeps:
-        if mode != "open_loop":
+        if mode != "open_loop" and "open_loop" in sweeps:
             out[f"paired_{mode}"] = paired(sweeps["open_loop"], sweeps[mode], mode)
             sys.stdout.write(f"same runs, open loop vs {mode}: {out[f'paired_{mode}']}\n")
     name = stem + "".join(f"-{m}" for m in modes if m != "open_loop")
-    write_text_atomic(results / f"{name}.json", json.dumps(out if len(out) > 1 else out["open_loop"], indent=1) + "\n")
+    name += "-only" if args.no_open_loop else ""
+    single = next(iter(out.values())) if len(out) == 1 else out
+    write_text_atomic(results / f"{name}.json", json.dumps(single, indent=1) + "\n")
 
 
 if __name__ == "__main__":
