@@ -68,7 +68,7 @@ def test_casadi_rhs_with_the_environment_as_symbols_equals_numpy_rhs(rng):
 
 @pytest.fixture(scope="module")
 def small_solver() -> DirectSolver:
-    return DirectSolver(Problem(), DirectOptions(intervals=20))
+    return DirectSolver(Problem(), DirectOptions(intervals=20), mass_and_wind=True)
 
 
 def test_transcription_with_wind_and_mass_equals_the_model(small_solver):
@@ -92,15 +92,20 @@ def test_transcription_with_wind_and_mass_equals_the_model(small_solver):
 
 
 def test_one_solver_serves_any_wind_and_mass(small_solver):
-    """The still-air solver given the windy model's mass and wind finds the landing a solver built for that
-    model finds (the same NLP, parameters instead of constants), certified on the windy model."""
+    """The still-air solver given the windy model's mass and wind as parameters is the NLP of a solver built for
+    that model (constraints and objective equal at its solution: measured bit for bit, asserted to 1e-12), and
+    its landing is certified safe on the windy model. The derivative graphs of the two differ in round-off, so
+    IPOPT may take another path to another local optimum (seen from this start): the landings are not compared."""
     windy_solver = DirectSolver(Problem(model=WINDY), small_solver.options)
     a = small_solver.solve(CASE_1, model=WINDY)
-    b = windy_solver.solve(CASE_1)
-    assert a.status is b.status is DirectStatus.SOLVED, (a.status.message, a.solver_status)
-    # the same iterates up to round-off in the graph's evaluation order; IPOPT's tolerance 1e-6 bounds it
-    assert a.certificate.final_time_error == pytest.approx(b.certificate.final_time_error, abs=1e-4)
-    np.testing.assert_allclose(a.trajectory.u, b.trajectory.u, atol=1e-4)
+    assert a.status is DirectStatus.SOLVED, (a.status.message, a.solver_status)
+    g = Guess(final_time=float(a.trajectory.t[-1]), x=a.trajectory.x, u=a.trajectory.u, label="solution")
+    w = small_solver.decision_vector(g, clip=False, model=WINDY)
+    np.testing.assert_allclose(small_solver.constraint_values(w, CASE_1, model=WINDY),
+                               windy_solver.constraint_values(w, CASE_1), rtol=0.0, atol=1e-12)  # fmt: skip
+    assert small_solver.objective_value(w, CASE_1, model=WINDY) == pytest.approx(
+        windy_solver.objective_value(w, CASE_1), rel=1e-12
+    )
     td = a.certificate.touchdown
     assert abs(td[State.Z]) <= 1e-6 and td[State.VZ] <= 2.0 and abs(td[State.VX]) <= 3.0  # ground-relative
     # the same controls flown in still air at the nominal mass give another flight
@@ -109,6 +114,8 @@ def test_one_solver_serves_any_wind_and_mass(small_solver):
 
 
 def test_a_model_that_differs_in_more_than_mass_and_wind_is_refused(small_solver):
+    with pytest.raises(ValueError, match="build it with mass_and_wind=True"):
+        DirectSolver(Problem(), DirectOptions(intervals=8)).solve(CASE_1, model=WINDY)
     other = dataclasses.replace(STILL.vehicle, flat_plate_area=4.0)
     with pytest.raises(ValueError, match=r"model differs from the solver's in flat_plate \(4 against 3.55\)") as exc:
         small_solver.solve(CASE_1, model=ModelParams(vehicle=other))

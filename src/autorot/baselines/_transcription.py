@@ -5,9 +5,9 @@ final time in units of 10 s), is laid out as::
 
     w = [ T/10 | X_1 .. X_N (6 each) | U_0 .. U_{N-1} (2 each) | Z_{k,s} (2 each, 4 RK stages per interval) ]
 
-The NLP parameter is the initial state ``X_0`` followed by the model's mass and steady wind
-(:data:`autorot.baselines._casadi_model.ENVIRONMENT`), so one built solver serves every initial state, mass and
-wind. Each
+The NLP parameter is the initial state ``X_0`` (with ``environment=True`` followed by the model's mass and steady
+wind, :data:`autorot.baselines._casadi_model.ENVIRONMENT`), so one built solver serves every initial state (and
+then every mass and wind). Each
 interval ``[t_k, t_k + h]``, ``h = T/N``, is one classical RK4 step of the model with ``U_k`` held (the
 zero-order hold of :class:`autorot.planning.Trajectory`); the RK4 stage states carry their own inflow
 algebraic variables ``Z = (tau, f_mom)`` whose residual equations are constraints, so the implicit inflow of
@@ -111,15 +111,15 @@ def _face_penalty_form(problem: Problem):
     return penalty
 
 
-def interval_function(problem: Problem) -> ca.Function:
-    """``F(x0n[6], sn[18], un[2], zs[8], h, t0, env[3]) -> (defect[24], residual[8], cost)``: one lifted RK4
+def interval_function(problem: Problem, *, environment: bool = False) -> ca.Function:
+    """``F(x0n[6], sn[18], un[2], zs[8], h, t0[, env[3]]) -> (defect[24], residual[8], cost)``: one lifted RK4
     interval.
 
     ``x0n`` is the normalised (eq 18) state at the start of the interval, ``sn`` the normalised RK4 stage
     states 2..4 (stage 1 is ``x0n``), ``un`` the normalised control held over the interval, ``zs`` the scaled
     algebraic variables of the four stages ``(tau/10, f_mom)``, ``h`` the step (s) and ``t0`` its start
-    time (s, for the discount), ``env`` the model's mass (kg) and steady wind (m/s, :data:`ENVIRONMENT`).
-    With ``k_i = f(s_i)``:
+    time (s, for the discount), ``env`` (with ``environment=True``) the model's mass (kg) and steady wind (m/s,
+    :data:`ENVIRONMENT`) in place of the problem's model's. With ``k_i = f(s_i)``:
 
     - ``defect[0:18]`` = ``s_2 - (x0 + h/2 k_1)``, ``s_3 - (x0 + h/2 k_2)``, ``s_4 - (x0 + h k_3)``;
     - ``defect[18:24]`` = ``x0 + h/6 (k_1 + 2 k_2 + 2 k_3 + k_4)``, the RK4 end state (the caller subtracts
@@ -132,7 +132,7 @@ def interval_function(problem: Problem) -> ca.Function:
     constraint a single model evaluation deep: the exact Hessian is a few times cheaper and Newton's method
     sees a less nonlinear problem; the end state is the same classical RK4 step.
     """
-    f = casadi_dynamics(problem.model, environment=True)
+    f = casadi_dynamics(problem.model, environment=environment)
     sx = state_scale(problem.model).tolist()
     su = control_scale(problem.model).tolist()
     xn = ca.SX.sym("xn", 6)
@@ -141,7 +141,7 @@ def interval_function(problem: Problem) -> ca.Function:
     zs = ca.SX.sym("zs", 2 * N_STAGES)
     h = ca.SX.sym("h")
     t0 = ca.SX.sym("t0")
-    env = ca.SX.sym("env", len(ENVIRONMENT))
+    env = ca.SX.sym("env", len(ENVIRONMENT)) if environment else None
     u_si = ca.vertcat(*[un[i] / su[i] for i in range(2)])
 
     par = symbolic_parameters(problem.model, env)
@@ -150,7 +150,7 @@ def interval_function(problem: Problem) -> ca.Function:
     def stage(yn: ca.SX, s: int) -> tuple[ca.SX, ca.SX, ca.SX]:
         y_si = ca.vertcat(*[yn[i] / sx[i] for i in range(6)])
         tau, f_mom = zs[2 * s] * TAU_SCALE, zs[2 * s + 1]
-        xdot, res = f(y_si, u_si, ca.vertcat(tau, f_mom), env)
+        xdot, res = f(y_si, u_si, ca.vertcat(tau, f_mom), *([] if env is None else [env]))
         dyn = ca.vertcat(*[xdot[i] * sx[i] for i in range(6)])
         # Inside the vortex-ring ellipse the blend gives momentum theory zero weight (model.md eq 10), so f_mom
         # does not enter the dynamics there, but its residual would still hold it on a momentum root, and the
@@ -176,14 +176,19 @@ def interval_function(problem: Problem) -> ca.Function:
     beta = problem.discount
     d0, dm, d1 = ca.exp(-beta * t0), ca.exp(-beta * (t0 + 0.5 * h)), ca.exp(-beta * (t0 + h))
     cost = h / 6.0 * (d0 * g1 + 2.0 * dm * (g2 + g3) + d1 * g4)
-    return ca.Function("rk4_interval", [xn, sn, un, zs, h, t0, env], [defect, ca.vertcat(r1, r2, r3, r4), cost],
-                       ["x0", "s", "u", "z", "h", "t0", "env"], ["defect", "residual", "cost"])  # fmt: skip
+    inputs, names = [xn, sn, un, zs, h, t0], ["x0", "s", "u", "z", "h", "t0"]
+    if env is not None:
+        inputs, names = [*inputs, env], [*names, "env"]
+    return ca.Function("rk4_interval", inputs, [defect, ca.vertcat(r1, r2, r3, r4), cost], names,
+                       ["defect", "residual", "cost"])  # fmt: skip
 
 
-def build_nlp(problem: Problem, limits: TranscriptionLimits) -> tuple[dict, dict, Layout]:
+def build_nlp(problem: Problem, limits: TranscriptionLimits, *, environment: bool = False
+              ) -> tuple[dict, dict, Layout]:  # fmt: skip
     """The NLP ``{x, p, f, g}``, its bounds ``{lbx, ubx, lbg, ubg}`` (numpy) and the layout.
 
-    ``p`` is the normalised initial state (6) followed by the :data:`ENVIRONMENT` values (3, SI).
+    ``p`` is the normalised initial state (6), with ``environment=True`` followed by the :data:`ENVIRONMENT`
+    values (3, SI), which then replace the problem's model's.
 
     Constraint blocks, in order: RK4 stage and shooting defects (24N, = 0); inflow residuals (8N, = 0);
     control rate limits ``|U_{k+1} - U_k| <= r h`` as two linear rows each (4(N-1), <= 0); the descent
@@ -198,8 +203,8 @@ def build_nlp(problem: Problem, limits: TranscriptionLimits) -> tuple[dict, dict
     su = control_scale(problem.model)
     ns = 6 * (N_STAGES - 1)
     w = ca.MX.sym("w", lay.n_x)
-    p = ca.MX.sym("p", 6 + len(ENVIRONMENT))
-    x0n, env = p[:6], p[6:]
+    p = ca.MX.sym("p", 6 + (len(ENVIRONMENT) if environment else 0))
+    x0n = p[:6]
     t_final = w[0] * TIME_SCALE
     sizes = (6 * n, 2 * n, ns * n, 2 * N_STAGES * n)
     edges = np.cumsum((1, *sizes)).tolist()
@@ -210,8 +215,9 @@ def build_nlp(problem: Problem, limits: TranscriptionLimits) -> tuple[dict, dict
     x_start = ca.horzcat(x0n, x_free[:, : n - 1])
     h = t_final / n
     t0 = ca.DM(np.arange(n)).T * h  # (1, n) interval start times, s
-    fmap = interval_function(problem).map(n)
-    defect, residual, cost = fmap(x_start, s_all, u_all, z_all, ca.repmat(h, 1, n), t0, ca.repmat(env, 1, n))
+    fmap = interval_function(problem, environment=environment).map(n)
+    env = [ca.repmat(p[6:], 1, n)] if environment else []
+    defect, residual, cost = fmap(x_start, s_all, u_all, z_all, ca.repmat(h, 1, n), t0, *env)
     defect = ca.vertcat(defect[:ns, :], x_free - defect[ns:, :])
     du = u_all[:, 1:] - u_all[:, : n - 1]  # normalised
     rate = ca.DM(su) * (limits.control_rate * h)  # (2, 1) normalised change allowed per interval

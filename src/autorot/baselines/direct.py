@@ -615,12 +615,17 @@ class DirectSolver:
     problem : Problem, optional
         The problem (model, stage cost, discount, safe-landing limits, boxes); default ``Problem()``.
     options : DirectOptions, optional
+    mass_and_wind : bool
+        Make the mass and the steady wind parameters of the built NLP, so that :meth:`solve` takes any
+        (``model=``), as a Monte-Carlo sweep needs; default False: they are constants of the graph, the
+        problem's model's (the graph the baseline comparisons were measured with; round-off differences of the
+        parametrised graph give IPOPT other paths: other iteration counts to the same landings).
 
     Notes
     -----
     Building takes a few seconds (the exact Hessian of the SX graph); :attr:`setup_time_s` records it. Each
-    :meth:`solve` then only sets the parameters (the initial state, and the mass and steady wind of its
-    ``model``) and the initial guess.
+    :meth:`solve` then only sets the parameters (the initial state, and with ``mass_and_wind`` the mass and
+    steady wind of its ``model``) and the initial guess.
 
     The transcription and the numpy model can differ where the model's implicit inflow has several solutions:
     just outside the vortex-ring ellipse the coupled thrust/inflow balance has up to three roots in tau
@@ -630,7 +635,8 @@ class DirectSolver:
     flies the numpy model, is the verdict.
     """
 
-    def __init__(self, problem: Problem | None = None, options: DirectOptions | None = None) -> None:
+    def __init__(self, problem: Problem | None = None, options: DirectOptions | None = None, *,
+                 mass_and_wind: bool = False) -> None:  # fmt: skip
         problem = Problem() if problem is None else problem
         options = DirectOptions() if options is None else options
         if not isinstance(problem, Problem):
@@ -639,10 +645,11 @@ class DirectSolver:
             raise TypeError(f"options = {options!r}: expected a DirectOptions")
         self.problem = problem
         self.options = options
+        self.mass_and_wind = bool(mass_and_wind)
         plugin, opts, self.solver_label = _solver_options(options)
         t0 = time.perf_counter()
         self.limits = options.limits(problem)
-        nlp, self._bounds, self.layout = build_nlp(problem, self.limits)
+        nlp, self._bounds, self.layout = build_nlp(problem, self.limits, environment=self.mass_and_wind)
         with quiet_fds():  # qpOASES prints a banner per instance
             self._solver = ca.nlpsol("autorot_direct", plugin, nlp, opts)
         self._constraints = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]]).expand()
@@ -656,11 +663,15 @@ class DirectSolver:
 
     def problem_for(self, model: ModelParams | None) -> Problem:
         """The solver's problem with ``model`` (None: its own), which may differ from the problem's only in the
-        mass and the steady wind (the NLP parameters); anything else needs its own solver (ValueError)."""
+        mass and the steady wind, and only if the solver was built with ``mass_and_wind``; anything else needs
+        its own solver (ValueError)."""
         if model is None or model == self.problem.model:
             return self.problem
         if not isinstance(model, ModelParams):
             raise TypeError(f"model = {model!r}: expected an autorot.model.ModelParams")
+        if not self.mass_and_wind:
+            raise ValueError("this solver was built for its problem's mass and wind: build it with "
+                             "mass_and_wind=True to solve for another model's")  # fmt: skip
         mine, other = self.problem.model.vector, model.vector
         for i in Param:
             if i not in ENVIRONMENT and mine[i] != other[i]:
@@ -670,9 +681,10 @@ class DirectSolver:
         return dataclasses.replace(self.problem, model=model)
 
     def _parameters(self, x0: np.ndarray, problem: Problem) -> np.ndarray:
-        """The NLP parameter: the normalised initial state, then the model's mass and steady wind."""
-        return np.concatenate([np.asarray(x0, dtype=float) * state_scale(problem.model),
-                               environment_values(problem.model)])  # fmt: skip
+        """The NLP parameter: the normalised initial state (then, with ``mass_and_wind``, the model's mass and
+        steady wind)."""
+        env = environment_values(problem.model) if self.mass_and_wind else []
+        return np.concatenate([np.asarray(x0, dtype=float) * state_scale(problem.model), env])
 
     def constraint_values(self, w: np.ndarray, x0: np.ndarray, *, model: ModelParams | None = None) -> np.ndarray:
         """The NLP's constraint vector g(w; x0) (for tests: the defects of a model-integrated guess are 0)."""
