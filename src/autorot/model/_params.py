@@ -97,8 +97,10 @@ class ModelOptions:
 
 
 def _wind(name: str, value: object, limit: float, meaning: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-        math.isfinite(value) and -limit <= value <= limit
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not (math.isfinite(value) and -limit <= value <= limit)
     ):
         raise ValueError(f"{name} = {value!r} m/s: must be a number in [{-limit:g}, {limit:g}] m/s ({meaning})")
     return float(value) + 0.0  # -0.0 becomes 0.0: one still-air vector, one digest
