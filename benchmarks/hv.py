@@ -56,7 +56,7 @@ def main() -> None:
     ap.add_argument("--heights", type=_floats_arg, help="coarse heights, m, comma-separated (default: --n from 1 m)")
     args = ap.parse_args()
     problem = _problem("s58")
-    value = _value_for(problem, args.value) if args.method == "ftdp" else None
+    value = _value_for(problem, args.value, "hv")[0] if args.method == "ftdp" else None
     if args.margins:
         out = Path(args.out) if args.out else Path(__file__).parent / "results" / "hv-margins.json"
         write_text_atomic(out, json.dumps(margins(problem, value, args.margins), indent=1) + "\n")

@@ -45,7 +45,7 @@ def main() -> None:
     if direct["problem_digest"] != problem.digest:
         sys.stderr.write(f"note: {args.direct} was made for problem {direct['problem_digest'][:16]}, this is "
                          f"{problem.digest[:16]} (the direct method's limits are its own options)\n")  # fmt: skip
-    value = _value_for(problem, args.value)
+    value = _value_for(problem, args.value, "hv")[0]
     speeds, heights = np.array(direct["speeds_mps"]), np.array(direct["heights_m"])
     vv, hh = np.meshgrid(speeds, heights, indexing="ij")  # verdicts[speed][height], as hv-direct.json
     ref = np.array(direct["verdicts"])
