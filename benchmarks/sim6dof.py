@@ -351,7 +351,7 @@ def validation(vehicle, model) -> dict:  # noqa: C901 - a flat list of measureme
     row("hover main-rotor power vs 3-DOF eqs, same sections", round(hv.main_rotor_power / 1e3, 1),
         round(bem["power_kw"], 1), "kW", note)  # fmt: skip
     for spd, tr in trims.items():
-        xs = tr.state
+        xs = initial_state(model, tr, 1000.0)  # out of ground effect, as the trim (z = 0 is on the ground)
         b = []
         xx = xs.copy()
         spr = round(2 * math.pi / (vehicle.rotor_speed_nominal * tr.dt))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from autorot.sim6dof import Mode, State
+from autorot.sim6dof import Mode, State, initial_state
 from autorot.sim6dof.blades import blade_loads, element_layout
 from autorot.sim6dof.dynamics import rk4_step
 
@@ -104,9 +104,10 @@ def test_reverse_flow_lift_direction(model, vehicle):
 
 
 def flap_harmonics(model, trim):
-    """Periodic flap of blade 1 over one revolution in the trimmed wind-tunnel condition."""
+    """Periodic flap of blade 1 over one revolution in the trimmed wind-tunnel condition (out of ground
+    effect, as the trim: the state placed 1000 m up, f_G = 1 - 5e-6)."""
     m = model.args()
-    x = trim.state.copy()
+    x = initial_state(model, trim, 1000.0)
     spr = round(2 * math.pi / (model.vehicle.rotor_speed_nominal * trim.dt))
     beta, psi = [], []
     for _ in range(spr):

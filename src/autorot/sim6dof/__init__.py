@@ -20,7 +20,7 @@ from .. import _jitcache
 # modules with compiled functions, or whose constants (IntEnum indices) compiled code bakes in
 COMPILED_SOURCES = (
     "airfoil.py", "airframe.py", "blades.py", "dynamics.py", "helicopter.py", "inflow.py", "multibody.py",
-    "rigid_body.py", "state.py", "tail_rotor.py",
+    "rigid_body.py", "state.py", "tail_rotor.py", "../_ground_effect.py",
 )  # fmt: skip
 _jitcache.refresh(_Path(__file__).parent, COMPILED_SOURCES)
 

@@ -27,7 +27,7 @@ from numba import njit
 from .airframe import airframe_loads
 from .blades import blade_loads
 from .helicopter import Param
-from .inflow import inflow_derivative, mass_flow
+from .inflow import ground_effect_inflow, inflow_derivative, mass_flow
 from .multibody import (
     cholesky_solve,
     crba,
@@ -161,6 +161,9 @@ def rhs(x, u, mode, m):
     vhub_s = e_j.T @ vel_air[1][3:]
     vx_hub = math.sqrt(vhub_s[0] ** 2 + vhub_s[1] ** 2)
     vc_hub = vhub_s[2]
+    # ground effect on the uniform inflow the blades see (inflow.py): hub height above the ground z = 0
+    hub_height = -(x[State.Z] + c_eb[2, 0] * xt_r[1, 0] + c_eb[2, 1] * xt_r[1, 1] + c_eb[2, 2] * xt_r[1, 2])
+    v0_blade, f_g = ground_effect_inflow(vin[0], hub_height, radius, P[Param.HUB_Z0], P[Param.GROUND_EFFECT])
     thrust = 0.0
     ms = 0.0
     mc = 0.0
@@ -181,7 +184,7 @@ def rhs(x, u, mode, m):
                 th0,
                 th1c,
                 th1s,
-                vin[0],
+                v0_blade,
                 vin[1],
                 vin[2],
                 rho,
@@ -321,6 +324,7 @@ def rhs(x, u, mode, m):
     out[Output.V_EFF] = v1
     out[Output.CHI] = chi
     out[Output.MEAN_ALPHA] = alpha_mean
+    out[Output.GROUND_EFFECT] = f_g
     return xd, out
 
 

@@ -77,7 +77,9 @@ class Param(IntEnum):
     WIND_N = 37  #: steady (or per-step held) wind, earth axes north, east, down, m/s (0 in the model)
     WIND_E = 38
     WIND_D = 39
-    SIZE = 40
+    GROUND_EFFECT = 40  #: 1.0: Cheeseman-Bennett ground effect on the uniform inflow; 0.0: none (the paper's)
+    HUB_Z0 = 41  #: hub height above ground with the wheels on the ground, m (lower guard of the ground effect)
+    SIZE = 42
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,6 +104,10 @@ class ModelConfig:
         Switches for the component tests (all on for flight).
     mass_flow_floor : float
         Lower bound of the inflow mass-flow velocities, m/s (numerical guard at zero flow).
+    ground_effect : bool
+        Cheeseman-Bennett ground effect on the uniform inflow component (default on, as in the 3-DOF
+        planning model, model.md eq 12; :mod:`autorot.sim6dof.inflow`). ``False`` is the paper's 6-DOF
+        model, which has none.
     """
 
     n_elements: int = 12
@@ -115,8 +121,11 @@ class ModelConfig:
     gravity: bool = True
     lag_damper: bool = True
     mass_flow_floor: float = 0.5
+    ground_effect: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.ground_effect, bool):
+            raise ValueError(f"ground_effect = {self.ground_effect!r}: expected True or False")
         if self.n_elements < 10:
             raise ValueError(f"n_elements = {self.n_elements}: the spec asks for at least 10")
         if self.tr_radial < 2 or self.tr_azimuth < 2:
@@ -179,6 +188,11 @@ class HelicopterModel:
             )
         if v.blade_root_cutout <= e or v.blade_root_cutout >= v.tip_loss * rr:
             raise ValueError(f"vehicle {v.name!r}: blade_root_cutout must lie between e and B R")
+        if cfg.ground_effect and not v.hub_height_on_ground > 0.25 * rr:
+            raise ValueError(
+                f"vehicle {v.name!r}: hub_height_on_ground = {v.hub_height_on_ground} m must exceed R/4 = "
+                f"{0.25 * rr:.3f} m for the ground effect (or use ModelConfig(ground_effect=False))"
+            )
         if v.tail_rotor_root_cutout >= v.tail_rotor_radius:
             raise ValueError(f"vehicle {v.name!r}: tail_rotor_root_cutout must be below the radius")
         nbod = 2 + 2 * nb
@@ -262,6 +276,8 @@ class HelicopterModel:
         p[Param.TAIL_CD0] = v.tail_surface_drag
         p[Param.AERO] = 1.0 if cfg.aerodynamics else 0.0
         p[Param.GRAVITY] = 1.0 if cfg.gravity else 0.0
+        p[Param.GROUND_EFFECT] = 1.0 if cfg.ground_effect else 0.0
+        p[Param.HUB_Z0] = v.hub_height_on_ground
         return cls(
             vehicle=v,
             config=cfg,

@@ -37,6 +37,20 @@ lambda_0 mode), so the quasi-steady lambda_c / lambda_0 relation holds with the 
 Wake skew ``chi = atan(V_x / |V_n|)`` in [0, pi/2] (the wake leaves the disc downwards in the working
 states and upwards in the windmill state; the skew is measured from that direction).
 
+**Ground effect (spec B.7, option ``ModelConfig.ground_effect``, default on).** Cheeseman & Bennett (ARC
+R&M 3021, 1955) replace the ground by an image rotor; in hover it lowers the induced velocity at the disc, at
+the same thrust, by the factor ``f_G = 1 - (R/(4h))^2`` (h: hub height above the ground), i.e. the thrust at
+equal power rises by ``1/f_G``. The states above stay the inflow the rotor would have out of ground effect
+at the same loads (their dynamics, mass flows and time constants unchanged); the blades see the uniform
+component reduced, ``f_G v0`` (:func:`ground_effect_inflow`), the harmonics ``vs, vc`` as they are. The
+steady hover inflow is then ``kappa f_G nu_h f_I``, the 3-DOF model's (model.md eqs 9, 12) -- one
+definition of ``f_G`` for both (``autorot._ground_effect``), with the same guard: h is held at or above the
+on-ground hub height z0 (``f_G >= 0.761`` for the S-58), so the factor is finite and continuous down to and
+below touchdown. The hover form is used rather than Cheeseman & Bennett's forward-flight form
+``1 - (R/4h)^2 / (1 + (V/v_i)^2)`` so that the simulator and the planning model count on the same cushion;
+at a touchdown (``|v_x| <= 3`` m/s against ``v_i ~ 10`` m/s, V/v_i <= 0.3) the two differ by <= 9 % of
+the correction.
+
 Examples
 --------
 >>> round(float(induced_velocity_ratio(0.0, 0.0)), 3)   # hover: nu = nu_h
@@ -52,7 +66,10 @@ import math
 import numpy as np
 from numba import njit
 
+from .._ground_effect import cheeseman_bennett_factor
+
 __all__ = [
+    "ground_effect_inflow",
     "PP_MASS",
     "momentum_ratio",
     "vrs_ratio",
@@ -248,6 +265,25 @@ def inflow_derivative(
         vv = v1 if i == 0 else vm
         out[i] = (forcing[i] / (rho * area) - vv * s) / (radius * PP_MASS[i])
     return out
+
+
+@njit(cache=True)
+def ground_effect_inflow(v0: float, hub_height: float, radius: float, hub_z0: float, on: float) -> tuple[float, float]:
+    """The uniform induced velocity the blades see in ground effect, and the factor: ``(f_G v0, f_G)``.
+
+    Parameters
+    ----------
+    v0 : float
+        Uniform Pitt-Peters state (the out-of-ground-effect inflow at the same loads), m/s.
+    hub_height : float
+        Height of the rotor hub above the ground, m.
+    radius, hub_z0 : float
+        Rotor radius and the on-ground hub height (the guard of ``f_G``), m.
+    on : float
+        1.0 with ground effect, 0.0 without (then ``f_G = 1`` and ``v0`` is returned unchanged).
+    """
+    f_g = cheeseman_bennett_factor(radius, hub_height, hub_z0, on)
+    return f_g * v0, f_g
 
 
 def quasi_steady_inflow(forcing: np.ndarray, v1: float, vm: float, chi: float, rho: float, area: float) -> np.ndarray:

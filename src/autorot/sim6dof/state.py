@@ -91,7 +91,8 @@ class Output(IntEnum):
     FREE_VDOT = 16
     FREE_WDOT = 17
     MEAN_ALPHA = 18  # lift-weighted mean blade angle of attack, rad
-    SIZE = 19
+    GROUND_EFFECT = 19  # factor f_G on the uniform inflow the blades see (1: none), 1
+    SIZE = 20
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -28,6 +28,7 @@ import numpy as np
 from .dynamics import integrate
 from .helicopter import HelicopterModel, Param
 from .rigid_body import quat_from_euler, quat_to_dcm
+from .simulator import lowest_wheel_height
 from .state import Control, Mode, Output, State
 
 __all__ = ["TrimConfig", "TrimStatus", "TrimResult", "trim_level_flight", "level_flight_state"]
@@ -103,7 +104,8 @@ class TrimResult:
     phi, theta : float
         Roll and pitch attitude, rad.
     state : numpy.ndarray
-        Periodic state at the start of a revolution (blade 1 over the tail), height 0 (set by the caller).
+        Periodic state at the start of a revolution (blade 1 over the tail); z = 0 (the caller places it) when
+        trimmed out of ground effect, else at ``height_m``.
     dt : float
         Time step the state is periodic for, s.
     residual : numpy.ndarray, shape (6,)
@@ -112,6 +114,8 @@ class TrimResult:
         Revolution-averaged :class:`~autorot.sim6dof.state.Output` values.
     iterations, evaluations : int
     status : TrimStatus
+    height_m : float or None
+        Height of the lowest wheel the trim was computed at, m; ``None``: out of ground effect.
     """
 
     speed: float
@@ -126,6 +130,7 @@ class TrimResult:
     evaluations: int
     status: TrimStatus
     history: tuple[float, ...] = field(default=())
+    height_m: float | None = None
 
     @property
     def converged(self) -> bool:
@@ -204,7 +209,12 @@ def _initial_guess(model: HelicopterModel, speed: float) -> np.ndarray:
 
 
 def trim_level_flight(
-    model: HelicopterModel, speed: float, config: TrimConfig | None = None, guess: np.ndarray | None = None
+    model: HelicopterModel,
+    speed: float,
+    config: TrimConfig | None = None,
+    guess: np.ndarray | None = None,
+    *,
+    height_m: float | None = None,
 ) -> TrimResult:
     """Trim power-on straight and level flight at ``speed`` (m/s) with the rotor at Omega_0.
 
@@ -216,6 +226,10 @@ def trim_level_flight(
     config : TrimConfig, optional
     guess : numpy.ndarray, shape (6,), optional
         Starting ``(theta_0, theta_1c, theta_1s, theta_TR, phi, theta)``, rad.
+    height_m : float, optional
+        Height of the lowest wheel above the ground, m (> 0), for a trim in ground effect (the model's
+        ``ground_effect`` option). ``None`` (default): out of ground effect, the trim of the entries of
+        every run (tens of metres up or more, where ``f_G`` differs from 1 by < 0.3 %).
 
     Returns
     -------
@@ -228,8 +242,16 @@ def trim_level_flight(
     om0 = model.vehicle.rotor_speed_nominal
     spr = math.ceil(360.0 / cfg.azimuth_step_deg - 1e-9)
     dt = 2.0 * math.pi / (om0 * spr)
+    if height_m is not None and not (
+        isinstance(height_m, int | float) and math.isfinite(height_m) and height_m > 0.0
+    ):
+        raise ValueError(f"height_m = {height_m!r}: must be a positive number of metres (or None: out of ground effect)")
     args = model.args()
-    p_settle = model.params.copy()
+    if height_m is None:  # out of ground effect: the factor held at 1 wherever the trial state sits
+        p_oge = args[0].copy()
+        p_oge[Param.GROUND_EFFECT] = 0.0
+        args = (p_oge,) + args[1:]
+    p_settle = args[0].copy()
     p_settle[Param.LAG_C] *= cfg.lag_damping_factor
     args_settle = (p_settle,) + args[1:]
     mode = int(Mode.BODY_FIXED)
@@ -240,6 +262,8 @@ def trim_level_flight(
         nonlocal evals
         evals += 1
         x = level_flight_state(model, speed, y[4], y[5], rotor)
+        if height_m is not None:
+            x[State.Z] = lowest_wheel_height(x, model.gear) - height_m
         u = np.ascontiguousarray(y[:4])
         x, _ = integrate(x, u, dt, settle_revs * spr, mode, settle_args)
         x_end, avg = integrate(x, u, dt, cfg.average_revs * spr, mode, settle_args)
@@ -311,4 +335,5 @@ def trim_level_flight(
         evaluations=evals,
         status=status,
         history=tuple(history),
+        height_m=None if height_m is None else float(height_m),
     )
