@@ -252,6 +252,7 @@ def track(
     direct_options: DirectOptions | None = None,
     gains: TrackerGains | None = None,
     rotor_floor: float = 0.60,
+    ground_effect: bool = True,
 ) -> FlyResult | FeedbackResult:
     """Fly a landing on the 6-DOF blade-element model from a power-on level trim, engine failure at t = 0
     (``autorot track``).
@@ -280,6 +281,9 @@ def track(
     rotor_floor : float
         Rotor-speed floor of the safe-landing verdict, fraction of the nominal speed (default 0.60, the planning
         box; the paper's SQP used 0.70).
+    ground_effect : bool
+        Ground effect on the 6-DOF rotor inflow (default True, Cheeseman-Bennett as in the 3-DOF planning
+        model; False is the paper's 6-DOF model; ``autorot track --no-ground-effect``).
 
     Returns
     -------
@@ -288,11 +292,13 @@ def track(
         both have ``landed_safely`` and ``to_dict()`` (the JSON object of ``autorot track --json``).
     """
     from .planning.planner import check_initial_state
+    from .sim6dof import HelicopterModel, ModelConfig
     from .tracking.tracker import SafeLandingLimits
 
     problem = _problem(problem)
     x = check_initial_state(_state(x0, problem), problem)
     limits = SafeLandingLimits(rotor=rotor_floor)
+    model = HelicopterModel.from_vehicle(problem.model.vehicle, ModelConfig(ground_effect=ground_effect))
     if feedback:
         if reference != "ftdp" or replan_rate_hz is not None or direct_options is not None:
             raise ValueError("feedback=True flies the value function itself: reference, replan_rate_hz and "
@@ -301,7 +307,8 @@ def track(
 
         vehicle = problem.model.vehicle
         return fly_feedback(_policy(value, problem), vehicle, speed=float(x[1]), height=-float(x[0]), gains=gains,
-                            safe=limits, rotor_fraction=float(x[5]) / vehicle.rotor_speed_nominal)  # fmt: skip
+                            safe=limits, rotor_fraction=float(x[5]) / vehicle.rotor_speed_nominal,
+                            model=model)  # fmt: skip
     from .analysis.fly import plan_and_track
 
     if direct_options is not None and reference != "direct":
@@ -313,7 +320,7 @@ def track(
         solver = DirectSolver(problem, direct_options)
     policy = _policy(value, problem) if reference == "ftdp" else None
     return plan_and_track(x, problem, reference=reference, value=policy, direct_solver=solver, gains=gains,
-                          replan_rate_hz=replan_rate_hz, safe=limits)  # fmt: skip
+                          model=model, replan_rate_hz=replan_rate_hz, safe=limits)  # fmt: skip
 
 
 def simulate(
@@ -323,6 +330,7 @@ def simulate(
     vehicle: str = "s58",
     height_m: float = 1000.0,
     controls: object = "frozen",
+    ground_effect: bool = True,
 ) -> SimResult:
     """Open-loop 6-DOF flight after an engine failure: power-on level trim at ``speed_mps``, engine cut at t = 0
     (``autorot sim``; :func:`autorot.sim6dof.run_open_loop`).
@@ -339,6 +347,8 @@ def simulate(
         Initial height of the lowest wheel, m.
     controls : "frozen", ControlSchedule or callable
         Hold the trim controls, follow a schedule, or a controller ``f(t, x, u_prev) -> u`` (rad).
+    ground_effect : bool
+        Ground effect on the rotor inflow (default True; False: the paper's 6-DOF model, ``--no-ground-effect``).
 
     Returns
     -------
@@ -346,10 +356,11 @@ def simulate(
         ``history`` (the time history), ``to_dict()`` (the JSON object of ``autorot sim --json``),
         ``to_csv(path)``.
     """
-    from .sim6dof import run_open_loop
+    from .sim6dof import ModelConfig, run_open_loop
     from .vehicle import load_vehicle
 
-    return run_open_loop(load_vehicle(vehicle), speed_mps, duration_s, controls, height_m=height_m)
+    return run_open_loop(load_vehicle(vehicle), speed_mps, duration_s, controls, height_m=height_m,
+                         model_config=ModelConfig(ground_effect=ground_effect))  # fmt: skip
 
 
 def hv_diagram(

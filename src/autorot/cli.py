@@ -234,11 +234,23 @@ def _add_trim(sub) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ sim
+GROUND_EFFECT_HELP = ("the paper's 6-DOF model: no ground effect on the main-rotor inflow (default: "
+                      "Cheeseman-Bennett's, as in the 3-DOF planning model)")  # fmt: skip
+
+
+def _model_6dof(vehicle, no_ground_effect: bool):
+    """The 6-DOF model of ``vehicle`` with or without ground effect (``--no-ground-effect``)."""
+    from .sim6dof import HelicopterModel, ModelConfig
+
+    return HelicopterModel.from_vehicle(vehicle, ModelConfig(ground_effect=not no_ground_effect))
+
+
 def _cmd_sim(args: argparse.Namespace) -> None:
-    from .sim6dof import run_open_loop
+    from .sim6dof import ModelConfig, run_open_loop
     from .vehicle import load_vehicle
 
-    result = run_open_loop(load_vehicle(args.vehicle), args.speed, args.duration, args.controls)
+    result = run_open_loop(load_vehicle(args.vehicle), args.speed, args.duration, args.controls,
+                           model_config=ModelConfig(ground_effect=not args.no_ground_effect))  # fmt: skip
     writes = []
     if args.csv:
         writes.append(("--csv", lambda: result.to_csv(args.csv)))
@@ -253,7 +265,7 @@ def _cmd_sim(args: argparse.Namespace) -> None:
         td = r["touchdown"]
         lines = [
             f"6-DOF open loop from level-flight trim at {r['speed_mps']:.1f} m/s, engine off at t = 0, "
-            f"{args.controls} controls",
+            f"{args.controls} controls" + (", no ground effect" if args.no_ground_effect else ""),
             f"  simulated {r['sim_time_s']:.2f} s in {r['wall_time_s']:.2f} s wall",
             f"  minimum rotor speed {r['min_rotor_pct']:.1f} %",
         ]
@@ -277,6 +289,7 @@ def _add_sim(sub) -> None:
     p.add_argument("--duration", type=_finite_float, default=10.0, help="simulated time, s (default 10)")
     p.add_argument("--controls", choices=["frozen"], default="frozen", help="control law (default frozen trim)")
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    p.add_argument("--no-ground-effect", action="store_true", help=GROUND_EFFECT_HELP)
     p.add_argument("--csv", type=_CSV, help="write the time history to this CSV file (.csv)")
     p.add_argument("--plot", type=_FIGURE, help="write a figure of the time history (.png, .pdf or .svg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -737,8 +750,9 @@ def _cmd_track(args: argparse.Namespace) -> int:
         from .baselines.direct import DirectOptions, DirectSolver
 
         solver = DirectSolver(problem, DirectOptions.for_6dof())
+    model = _model_6dof(problem.model.vehicle, args.no_ground_effect)
     result = plan_and_track(x0, problem, reference=args.reference, value=value, direct_solver=solver,
-                            gains=gains, replan_rate_hz=args.replan_rate, safe=limits)  # fmt: skip
+                            gains=gains, model=model, replan_rate_hz=args.replan_rate, safe=limits)  # fmt: skip
     writes = []
     if args.plot:
         from .plotting import plot_tracking
@@ -753,7 +767,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
         td = r["touchdown"]
         head = "SAFE landing" if r["landed_safely"] else "NOT a safe landing"
         ref = "safe" if r["reference_landed_safely"] else "NOT safe"
-        lines = [f"{head} on the 6-DOF model ({r['reference']} reference, {ref} on the 3-DOF model; "
+        ge = ", no ground effect" if args.no_ground_effect else ""
+        lines = [f"{head} on the 6-DOF model{ge} ({r['reference']} reference, {ref} on the 3-DOF model; "
                  f"{r['sim_time_s']:.2f} s flown in {r['wall_time_s']:.1f} s)"]  # fmt: skip
         lines.append(_touchdown_line(td))
         e = r["rms_tracking_error"]
@@ -802,7 +817,8 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> int:
     policy, _ = _value_for(problem, args.value, "track")
     vehicle = problem.model.vehicle
     result = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), gains=gains, safe=limits,
-                          rotor_fraction=float(x0[5]) / vehicle.rotor_speed_nominal)  # fmt: skip
+                          rotor_fraction=float(x0[5]) / vehicle.rotor_speed_nominal,
+                          model=_model_6dof(vehicle, args.no_ground_effect))  # fmt: skip
     writes = []
     if args.plot:
         from .plotting import plot_feedback
@@ -818,7 +834,8 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> int:
     def human(r: dict) -> str:
         td, fb = r["touchdown"], r["feedback"]
         head = "SAFE landing" if r["landed_safely"] else "NOT a safe landing"
-        lines = [f"{head} on the 6-DOF model (value-function feedback every {1e3 * fb['policy_period_s']:.0f} ms; "
+        ge = ", no ground effect" if args.no_ground_effect else ""
+        lines = [f"{head} on the 6-DOF model{ge} (value-function feedback every {1e3 * fb['policy_period_s']:.0f} ms; "
                  f"{r['sim_time_s']:.2f} s flown in {r['wall_time_s']:.1f} s)"]  # fmt: skip
         lines.append(_touchdown_line(td))
         ms = fb["policy_ms_mean"]
@@ -868,6 +885,7 @@ def _add_track(sub) -> None:
                    help="fly the value function's greedy policy as feedback instead of tracking a plan (replanning "
                         "every 0.05 s, the first step of each plan flown; autorot.tracking.feedback)")  # fmt: skip
     p.add_argument("--rotor-floor", type=_finite_float, default=60.0, metavar="PCT", help=ROTOR_FLOOR_HELP)
+    p.add_argument("--no-ground-effect", action="store_true", help=GROUND_EFFECT_HELP)
     p.add_argument("--gains", help=GAINS_HELP)
     p.add_argument("--plot", type=_FIGURE, help="write the paper's Fig. 7 for the flight (.png, .pdf, .svg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

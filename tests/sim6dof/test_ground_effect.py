@@ -251,3 +251,33 @@ def test_cushion_at_fixed_collective(model, trims, vehicle):
     rise3 = float(loads(x3, t3.control, p).thrust / loads(t3.state, t3.control, p).thrust) - 1.0
     assert rise6 == pytest.approx(rise3, rel=0.10)
     assert rise6 > 0.12
+
+
+# ------------------------------------------------------------------------------------------------------------
+# the option through the API and the command line
+# ------------------------------------------------------------------------------------------------------------
+def test_power_cut_near_the_ground_lands_later_with_the_cushion():
+    # out-of-ground-effect hover trim, wheels 1.5 m up, engine cut, controls frozen: with ground effect the
+    # thrust first exceeds the weight and the aircraft touches down later than without (measured: 2.00 s
+    # against 1.55 s, touchdown v_z 2.44 against 2.55 m/s; f_G 0.872 at the start, 0.776 at touchdown)
+    import autorot
+
+    on = autorot.simulate(0.0, 4.0, height_m=1.5)
+    off = autorot.simulate(0.0, 4.0, height_m=1.5, ground_effect=False)
+    assert off.history.touchdown is not None and on.history.touchdown is not None
+    assert on.history.touchdown.t > off.history.touchdown.t + 0.2
+    assert np.all(off.history.outputs[:, Output.GROUND_EFFECT] == 1.0)
+    assert np.all(on.history.outputs[:, Output.GROUND_EFFECT] < 0.88)
+    with pytest.raises(ValueError, match="ground_effect = 'off': expected True or False"):
+        autorot.simulate(0.0, 1.0, ground_effect="off")
+
+
+def test_cli_flag(capsys):
+    import json
+
+    from autorot.cli import main
+
+    assert main(["sim", "--speed", "20", "--duration", "0.2", "--no-ground-effect"]) == 0
+    assert "no ground effect" in capsys.readouterr().out
+    assert main(["sim", "--speed", "20", "--duration", "0.2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["touchdown"] is None

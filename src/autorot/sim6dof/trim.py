@@ -242,10 +242,10 @@ def trim_level_flight(
     om0 = model.vehicle.rotor_speed_nominal
     spr = math.ceil(360.0 / cfg.azimuth_step_deg - 1e-9)
     dt = 2.0 * math.pi / (om0 * spr)
-    if height_m is not None and not (
-        isinstance(height_m, int | float) and math.isfinite(height_m) and height_m > 0.0
-    ):
-        raise ValueError(f"height_m = {height_m!r}: must be a positive number of metres (or None: out of ground effect)")
+    if height_m is not None and not (isinstance(height_m, int | float) and math.isfinite(height_m) and height_m > 0.0):
+        raise ValueError(
+            f"height_m = {height_m!r}: must be a positive number of metres (or None: out of ground effect)"
+        )
     args = model.args()
     if height_m is None:  # out of ground effect: the factor held at 1 wherever the trial state sits
         p_oge = args[0].copy()
