@@ -6,9 +6,12 @@ from its power-on level trim at the start's height and speed (the rotor at the s
 (``autorot.track(..., feedback=True)``, what ``autorot track --case C --feedback`` flies) or its plan tracked by
 the ADRC tracker (``autorot.track(...)``, ``autorot track --case C``). The verdict: eq 28, |phi| <= 10 deg and the
 rotor never below ``--rotor-floor`` (default 60 %, the planning box). One 6-DOF flight takes 10-30 s here.
+``--ground-effect`` flies the 6-DOF model with its ground effect (``on``, the default), without it (``off``, the
+paper's 6-DOF model, ``autorot track --no-ground-effect``) or both, one after the other, for each start.
 
 Run: python benchmarks/paper_starts_6dof.py [--value FILE] [--flights feedback,tracker] [--cases 1,...]
-     [--rotor-floor 60] [--out FILE]   (prints a table; writes benchmarks/results/paper_starts_6dof.json)
+     [--rotor-floor 60] [--ground-effect on|off|both] [--out FILE]
+     (prints a table; writes benchmarks/results/paper_starts_6dof.json)
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ def main() -> None:
     ap.add_argument("--flights", default="feedback", help="comma-separated, of: feedback, tracker (default feedback)")
     ap.add_argument("--cases", default=",".join(CASES), help="comma-separated paper starts (default: all 8)")
     ap.add_argument("--rotor-floor", type=float, default=60.0, help="verdict's rotor floor, %% (default 60)")
+    ap.add_argument("--ground-effect", choices=("on", "off", "both"), default="on",
+                    help="the 6-DOF model's ground effect: on (default), off (the paper's model) or both")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "paper_starts_6dof.json"))
     args = ap.parse_args()
     flights = args.flights.split(",")
@@ -37,21 +42,32 @@ def main() -> None:
     if bad:
         ap.error(f"unknown flights or cases: {', '.join(bad)}")
     value = autorot.load_value(args.value)
+    settings = {"on": (True,), "off": (False,), "both": (True, False)}[args.ground_effect]
     rows = []
-    print(f"{'case':>5} {'flight':>9} {'verdict':>7} {'v_z':>5} {'v_xb':>5} {'theta':>6} {'min rotor':>9} {'wall':>6}")
+    print(f"{'case':>5} {'flight':>9} {'GE':>3} {'verdict':>7} {'v_z':>5} {'v_xb':>5} {'theta':>6} {'min rotor':>9} "
+          f"{'wall':>6}")  # fmt: skip
     for case in args.cases.split(","):
         for flight in flights:
-            t0 = time.perf_counter()
-            r = autorot.track(case, value, feedback=flight == "feedback", rotor_floor=args.rotor_floor / 100.0)
-            d = {"case": case, "flight": flight, **r.to_dict(), "benchmark_wall_s": time.perf_counter() - t0}
-            d.pop("feedback", None)
-            rows.append(d)
-            td = d["touchdown"]
-            where = "   no touchdown    " if td is None else (f"{td['vz_mps']:5.2f} {td['vxb_mps']:5.2f} "
-                                                             f"{td['theta_deg']:6.1f}")  # fmt: skip
-            print(f"{case:>5} {flight:>9} {'safe' if d['landed_safely'] else 'UNSAFE':>7} {where} "
-                  f"{d['min_rotor_pct']:8.1f} % {d['benchmark_wall_s']:5.0f}s", flush=True)  # fmt: skip
-    summary = {f: sum(r["landed_safely"] for r in rows if r["flight"] == f) for f in flights}
+            for ge in settings:
+                t0 = time.perf_counter()
+                r = autorot.track(case, value, feedback=flight == "feedback", rotor_floor=args.rotor_floor / 100.0,
+                                  ground_effect=ge)  # fmt: skip
+                d = {"case": case, "flight": flight, "ground_effect": ge, **r.to_dict(),
+                     "benchmark_wall_s": time.perf_counter() - t0}  # fmt: skip
+                d.pop("feedback", None)
+                rows.append(d)
+                td = d["touchdown"]
+                where = "   no touchdown    " if td is None else (f"{td['vz_mps']:5.2f} {td['vxb_mps']:5.2f} "
+                                                                 f"{td['theta_deg']:6.1f}")  # fmt: skip
+                verdict = "safe" if d["landed_safely"] else "UNSAFE"
+                print(f"{case:>5} {flight:>9} {'on' if ge else 'off':>3} {verdict:>7} {where} "
+                      f"{d['min_rotor_pct']:8.1f} % {d['benchmark_wall_s']:5.0f}s", flush=True)  # fmt: skip
+
+    def key(flight: str, ge: bool) -> str:
+        return flight if len(settings) == 1 else f"{flight}, ground effect {'on' if ge else 'off'}"
+
+    summary = {key(f, ge): sum(r["landed_safely"] for r in rows if r["flight"] == f and r["ground_effect"] == ge)
+               for f in flights for ge in settings}  # fmt: skip
     print("safe: " + ", ".join(f"{f} {n} of {len(args.cases.split(','))}" for f, n in summary.items()))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"rotor_floor_pct": args.rotor_floor, "safe": summary, "rows": rows},

@@ -9,13 +9,15 @@ Two references:
   greedy plan of an earlier packaged value function (``autorot.io.default_value``, digest 03080eaaed7f),
   its times, states and held controls, rebuilt here with the planner's 20-knot Hermite reference (bit-identical).
   Pinned so that this test checks the tracker, not the planner: a new value function gives another plan. With
-  the packaged gains it lands SAFELY: v_z 1.88, v_xb 2.36 m/s, θ 11.5° (tail wheel first), φ 1.2°, rotor ≥ 70.3 %.
-  That is a narrow margin (rotor 0.3 % above the floor; gains.toml gives the ±5 % sensitivity of each tuned
-  number), so the test checks the landing criteria themselves, not our numbers;
+  the packaged gains, on the 6-DOF model with its ground effect (the default), it lands SAFELY: v_z 1.48, v_xb
+  2.18 m/s, θ 11.3° (tail wheel first), φ 0.9°, rotor ≥ 72.0 % (without ground effect, the paper's 6-DOF model:
+  v_z 1.88, v_xb 2.36 m/s, θ 11.5°, φ 1.2°, rotor ≥ 70.3 %). The margins are narrow (gains.toml gives the ±5 %
+  sensitivity of each tuned number), so the test checks the landing criteria themselves, not our numbers;
 * the scheduled 3-DOF reference (tracking/_reference.py), flown with the packaged gains like every other test:
-  it touches down at v_z 2.64, v_xb 1.64 m/s, theta 9.5 deg, phi -1.4 deg with the rotor at 67.5 % (its
-  minimum). The forward-speed and attitude criteria hold; the descent rate (<= 2 m/s) and the paper's 70 % rotor
-  floor do not, recorded as strict xfails with those numbers so that a retune that fixes them shows as XPASS.
+  it touches down at v_z 2.18, v_xb 1.48 m/s, theta 8.9 deg, phi -1.6 deg with the rotor at 68.9 % (its
+  minimum; without ground effect v_z 2.64, v_xb 1.64 m/s, theta 9.5 deg, phi -1.4 deg, 67.5 %). The forward-speed
+  and attitude criteria hold; the descent rate (<= 2 m/s) and the paper's 70 % rotor floor do not, recorded as
+  strict xfails with those numbers so that a retune that fixes them shows as XPASS.
 """
 
 from __future__ import annotations
@@ -108,15 +110,15 @@ def test_touchdown_meets_the_forward_speed_and_attitude_criteria(landing):
     assert td is not None
     lim = SafeLandingLimits(rotor=0.70)
     _report(landing, "scheduled reference, packaged gains")
-    # measured: v_xb 1.64 m/s, theta 9.5 deg, phi -1.4 deg, v_yb -0.06 m/s
+    # measured: v_xb 1.48 m/s, theta 8.9 deg, phi -1.6 deg, v_yb 0.02 m/s
     assert abs(td.vxb) <= lim.vx  # |v_x| <= 3 m/s (paper eq 28)
     assert abs(td.theta) <= lim.theta and abs(td.phi) <= lim.phi  # |theta| <= 12 deg, |phi| <= 10 deg
     assert abs(td.vyb) < 1.0
 
 
 @pytest.mark.xfail(raises=AssertionError, strict=True,
-                   reason="packaged gains: touchdown v_z 2.64 m/s exceeds 2 m/s (paper eq 28) and the rotor falls "
-                   "to 67.5 %, below the paper's 70 % floor")  # fmt: skip
+                   reason="packaged gains: touchdown v_z 2.18 m/s exceeds 2 m/s (paper eq 28) and the rotor falls "
+                   "to 68.9 %, below the paper's 70 % floor")  # fmt: skip
 def test_touchdown_meets_the_descent_rate_and_rotor_criteria(landing):
     td = landing.touchdown
     assert td is not None
@@ -147,7 +149,7 @@ def test_reset_to_slow_landing_happens_at_one_metre(landing):
 
 
 @pytest.mark.xfail(
-    raises=AssertionError, strict=True, reason="packaged gains: touchdown v_z 2.64 m/s exceeds 2 m/s (paper eq 28)"
+    raises=AssertionError, strict=True, reason="packaged gains: touchdown v_z 2.18 m/s exceeds 2 m/s (paper eq 28)"
 )
 def test_lands_safely(landing):
     assert landing.landed_safely
