@@ -197,7 +197,7 @@ def validation(vehicle, model) -> dict:  # noqa: C901 - a flat list of measureme
     """Every validation number of the 6-DOF model next to its reference (printed and returned)."""
     import math
 
-    from autorot.sim6dof import ControlSchedule, ModelConfig, State
+    from autorot.sim6dof import ControlSchedule, ModelConfig, Output, State
     from autorot.sim6dof.dynamics import mechanics
     from autorot.sim6dof.inflow import inflow_derivative, mass_flow
 
@@ -338,6 +338,24 @@ def validation(vehicle, model) -> dict:  # noqa: C901 - a flat list of measureme
         h = cuts[20.0]
         row(f"power cut 20 m/s: t(90 %) [{name}]", round(_crossing(h.t, h.rotor_fraction, 0.9), 3), ref["t90_20"], "s")
     row("hover tail-rotor power", round(hv.tail_rotor_power / 1e3, 1), "-", "kW")
+    if "autorot.model" in refs:  # ground effect (Cheeseman & Bennett, model.md eq 12) against the 3-DOF model
+        from autorot.model.longitudinal import loads
+        from autorot.sim6dof.rigid_body import quat_to_dcm
+
+        nu3_oge = float(loads(h3.state, h3.control, p).induced_velocity)
+        for hw in (0.5, 3.0):
+            ige = trim_level_flight(model, 0.0, height_m=hw)
+            c = quat_to_dcm(ige.state[State.Q0 : State.Q3 + 1])
+            hub = -(ige.state[State.Z] + c[2] @ np.array([-vehicle.hub_aft_of_cg, 0.0, -vehicle.hub_height_above_cg]))
+            t3 = trim_level(0.0, p, height=hub - vehicle.hub_height_on_ground)
+            nu3 = float(loads(t3.state, t3.control, p).induced_velocity)
+            f_g = float(ige.outputs[Output.GROUND_EFFECT])
+            label = f"hover in ground effect, wheels {hw:g} m up (hub {hub:.2f} m)"
+            row(f"{label}: induced velocity f_G v0 vs 3-DOF", round(f_g * float(ige.state[State.INFLOW_0]), 4),
+                round(nu3, 4), "m/s", f"f_G = {f_g:.4f}; out of ground effect {hv.state[State.INFLOW_0]:.4f} / "
+                f"{nu3_oge:.4f}")  # fmt: skip
+            row(f"{label}: main-rotor power saved vs 3-DOF", round((hv.main_rotor_power - ige.main_rotor_power) / 1e3,
+                1), round((h3.power - t3.power) / 1e3, 1), "kW", f"collective {math.degrees(ige.controls[0]):.2f} deg")
     # like for like: the 3-DOF hover equations (eqs 9, 13, 17c) by quadrature with the 6-DOF's section data
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "sim6dof"))
     from reference_3dof import hover_blade_element_momentum

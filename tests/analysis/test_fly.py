@@ -3,9 +3,10 @@
 The FT-DP path uses a tiny value function (5 nodes per dimension, rank 3, 3 sweeps: ~1 s) whose plan is not
 expected to land; what is tested is that its trajectory and verdict are the planner's own. The closed-loop flight
 (slow: direct solve ~4 s, 6-DOF trim ~2 s, ~6 s of flight ~1 s) flies the direct method's reference of the paper's
-6-DOF case. It does NOT land safely with the packaged gains: it touches down at v_z 10.75 m/s, v_xb 2.8 m/s,
-theta 11.6 deg, with the rotor at 56.8 % (below the 60 % floor); the landing test is a strict xfail with those
-numbers, so that a fix shows up as an XPASS.
+6-DOF case. It does NOT land safely with the packaged gains: on the 6-DOF model with its ground effect it touches
+down at v_z 10.54 m/s, v_xb 4.28 m/s, theta 10.1 deg, with the rotor at 53.8 % (below the 60 % floor; without
+ground effect v_z 10.67, v_xb 4.04 m/s, theta 10.5 deg, rotor 54.0 %); the landing test is a strict xfail with
+those numbers, so that a fix shows up as an XPASS.
 """
 
 import math
@@ -118,8 +119,8 @@ def following_flight(model, trim20):
 def test_direct_reference_is_tracked_closely(following_flight):
     rms = following_flight.to_dict()["rms_tracking_error"]
     # against the planned path (before the slow-landing reset): height within ~1 m and velocities within ~1.5
-    # m/s over a flight whose velocities change by ~18 m/s (v_x) and ~15 m/s (v_z); measured 0.9 m, 1.0, 0.4 and
-    # 1.3 m/s with the session-5 gains (benchmarks/track.py); with the packaged envelope on, v_x is 2.0 m/s
+    # m/s over a flight whose velocities change by ~18 m/s (v_x) and ~15 m/s (v_z); measured 1.10 m, v_x 1.16,
+    # v_y 0.54, v_z 1.54 m/s (without ground effect 1.09, 1.16, 0.54, 1.53); with the packaged envelope on, v_x 2.26
     assert rms["height_m"] < 1.5
     assert rms["vx_mps"] < 2.0 and rms["vz_mps"] < 2.0 and rms["vy_mps"] < 1.0
 
@@ -128,7 +129,7 @@ def test_direct_reference_is_tracked_closely(following_flight):
 @pytest.mark.xfail(
     raises=AssertionError,
     strict=True,
-    reason="the 6-DOF touchdown from the direct reference is a crash: v_z 10.75 m/s, rotor 56.8 %",
+    reason="the 6-DOF touchdown from the direct reference is a crash: v_z 10.54 m/s, rotor 53.8 %",
 )
 def test_direct_reference_lands_safely_on_the_6dof_model(flight):
     assert flight.to_dict()["landed_safely"]
