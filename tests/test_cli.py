@@ -284,7 +284,7 @@ def test_track_feedback_lands_case_6a_json_and_plot(capsys, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     code, out, err = run(capsys, "track", "--case", "6a", "--feedback", "--rotor-floor", "70")
     assert code == 3, err  # computed, but not a safe landing
-    assert out.startswith("NOT a safe landing") and "(floor 70 %)" in out  # the rotor ends near 64 %
+    assert out.startswith("NOT a safe landing") and "(floor 70 %)" in out  # the rotor ends near 61 %
 
 
 def test_hv_by_the_direct_method(capsys):
