@@ -4,8 +4,8 @@ The simulator advances the compiled model (:mod:`autorot.sim6dof.dynamics`) with
 fixed step ``dt = azimuth_step / Omega_0`` (5 deg of rotor azimuth at most, spec B: 3.5 ms at 235 rpm),
 asking a controller callback for the controls once per step (zero-order hold). The run ends at the
 requested time, at touchdown -- the first instant the lowest wheel reaches the ground (z = 0, no
-ground reaction and no ground effect, spec B.7), located by linear interpolation within the step --
-or when the state stops being finite.
+ground reaction, spec B.7; the ground effect on the rotor inflow is the model's, :mod:`~autorot.sim6dof.inflow`),
+located by linear interpolation within the step -- or when the state stops being finite.
 
 Examples
 --------

@@ -6,8 +6,8 @@ step. Replanning from the current 6-DOF state every 0.05 s and flying the first 
 exactly this: every ``options.policy_period`` the 6-DOF state is mapped to the 3-DOF planning state, the policy is
 asked for its greedy control there (the first control of the plan from that state; a test checks the equality),
 and the control is held until the next call. No trajectory is tracked, so there is nothing for a tracking error to
-accumulate in: what the 6-DOF does differently from the 3-DOF model (blade stall, no ground effect, lag of the
-flapping and inflow, a mass or wind the planner does not know) is answered by the next call from the state it led
+accumulate in: what the 6-DOF does differently from the 3-DOF model (blade stall, lag of the flapping and
+inflow, a mass or wind the planner does not know) is answered by the next call from the state it led
 to. Each call costs one greedy step (0.33 ms median in the seed-0 sweep, README), not a whole plan (32 ms on
 2 threads, README planner speed).
 
