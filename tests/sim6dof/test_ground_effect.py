@@ -281,3 +281,29 @@ def test_cli_flag(capsys):
     assert "no ground effect" in capsys.readouterr().out
     assert main(["sim", "--speed", "20", "--duration", "0.2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["touchdown"] is None
+
+
+class _Reached(Exception):
+    pass
+
+
+@pytest.mark.parametrize("off", [False, True])
+def test_track_flies_the_model_it_is_asked_for(monkeypatch, off):
+    # autorot.track and `autorot track` hand the flight a 6-DOF model with or without ground effect (the flight
+    # itself is stood in for: what is checked is the plumbing, before any slow work)
+    import autorot
+    import autorot.analysis.fly
+    from autorot.cli import main
+
+    seen = []
+
+    def stand_in(*args, model=None, **kwargs):
+        seen.append(model.config.ground_effect)
+        raise _Reached
+
+    monkeypatch.setattr(autorot.analysis.fly, "plan_and_track", stand_in)
+    with pytest.raises(_Reached):
+        autorot.track("6dof", reference="direct", ground_effect=not off)
+    with pytest.raises(_Reached):
+        main(["track", "--case", "6dof", "--reference", "direct", *(["--no-ground-effect"] if off else [])])
+    assert seen == [not off, not off]
