@@ -59,8 +59,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--figures", help="folder for fig3/fig4/fig6 PNG files (needs matplotlib)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "envelope.json"))
+    ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
+                    help="the problem's height: the reference point's (default) or the lowest wheel's")
     args = ap.parse_args()
-    problem = Problem()
+    problem = Problem.with_touchdown(args.touchdown)
     vf = load_value(args.value, problem) if args.value else default_value(problem, progress=print)
     policy = vf.policy(problem)
     omega0 = problem.model.vehicle.rotor_speed_nominal

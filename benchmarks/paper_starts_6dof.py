@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import autorot
+from autorot.dp import Problem
 from autorot.planning.cases import CASES
 
 FLIGHTS = ("feedback", "tracker")
@@ -36,12 +37,15 @@ def main() -> None:
     ap.add_argument("--ground-effect", choices=("on", "off", "both"), default="on",
                     help="the 6-DOF model's ground effect: on (default), off (the paper's model) or both")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "paper_starts_6dof.json"))
+    ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
+                    help="the planning problem's height: the reference point's (default) or the lowest wheel's")
     args = ap.parse_args()
     flights = args.flights.split(",")
     bad = [f for f in flights if f not in FLIGHTS] + [c for c in args.cases.split(",") if c not in CASES]
     if bad:
         ap.error(f"unknown flights or cases: {', '.join(bad)}")
-    value = autorot.load_value(args.value)
+    problem = Problem.with_touchdown(args.touchdown)
+    value = autorot.load_value(args.value, problem=problem)
     settings = {"on": (True,), "off": (False,), "both": (True, False)}[args.ground_effect]
     rows = []
     print(f"{'case':>5} {'flight':>9} {'GE':>3} {'verdict':>7} {'v_z':>5} {'v_xb':>5} {'theta':>6} {'min rotor':>9} "
@@ -50,8 +54,8 @@ def main() -> None:
         for flight in flights:
             for ge in settings:
                 t0 = time.perf_counter()
-                r = autorot.track(case, value, feedback=flight == "feedback", rotor_floor=args.rotor_floor / 100.0,
-                                  ground_effect=ge)  # fmt: skip
+                r = autorot.track(case, value, problem=problem, feedback=flight == "feedback",
+                                  rotor_floor=args.rotor_floor / 100.0, ground_effect=ge)  # fmt: skip
                 d = {"case": case, "flight": flight, "ground_effect": ge, **r.to_dict(),
                      "benchmark_wall_s": time.perf_counter() - t0}  # fmt: skip
                 d.pop("feedback", None)

@@ -65,10 +65,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--ipopt", action="store_true", help="also the direct method on the seven paper cases")
     ap.add_argument("--label", default="", help="suffix of the JSON file name")
+    ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
+                    help="the problem's height: the reference point's (default) or the lowest wheel's")
     args = ap.parse_args()
     if args.states < 0:
         ap.error(f"--states {args.states}: must be 0 (the 8 starts only) or more")
-    problem = Problem()
+    problem = Problem.with_touchdown(args.touchdown)
     path = args.value or str(Path(autorot.__file__).parent / "data" / "value-s58.npz")
     vf = load_value(path, problem)
     policy = vf.policy(problem)

@@ -34,8 +34,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--value", default=str(PACKAGED_VALUE), help="value file (default: the packaged one)")
     ap.add_argument("--case", default="6a", choices=sorted(CASES), help="paper start (default 6a)")
+    ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
+                    help="the problem's height: the reference point's (default) or the lowest wheel's")
     args = ap.parse_args()
-    problem = Problem()
+    problem = Problem.with_touchdown(args.touchdown)
     veh = problem.model.vehicle
     policy = load_value(args.value, problem).policy(problem)
     x0 = case_state(args.case, veh)

@@ -7,6 +7,12 @@ sweep (stderr), then the wall time and peak memory, and writes the value file an
     python benchmarks/studies/flare_value.py --out value-flare.npz
 
 The same file comes from ``autorot solve --grid flare --levels 13,20 --max-rank 200 --policy-sweeps 60``.
+``--recipe landing`` solves the packaged value's recipe (:data:`autorot.io.EXACT_SPEC`, 573,300 nodes) instead,
+and ``--touchdown wheel`` the problem whose height is the lowest wheel's
+(:class:`autorot.model.ModelOptions` ``touchdown``; docs/dp.md, "Touchdown at the lowest wheel"):
+
+    python benchmarks/studies/flare_value.py --recipe landing --touchdown wheel --out value-wheel13.npz \
+        --json benchmarks/results/wheel13_value.json
 """
 
 from __future__ import annotations
@@ -19,15 +25,22 @@ import time
 from pathlib import Path
 
 from autorot.dp import Problem
-from autorot.io import FLARE_SPEC, solve_to_file, write_text_atomic
+from autorot.io import EXACT_SPEC, FLARE_SPEC, solve_to_file, write_text_atomic
+
+RECIPES = {"flare": FLARE_SPEC, "landing": EXACT_SPEC}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="value-function file to write (.npz)")
     ap.add_argument("--json", default=str(Path(__file__).parents[1] / "results" / "flare_value.json"))
+    ap.add_argument("--recipe", choices=sorted(RECIPES), default="flare",
+                    help="flare: FLARE_SPEC (3.0 M nodes, default); landing: EXACT_SPEC (the packaged value's)")
+    ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
+                    help="what the height is of: the reference point (default) or the lowest wheel")
     args = ap.parse_args()
-    problem = Problem()
+    problem = Problem.with_touchdown(args.touchdown)
+    spec = RECIPES[args.recipe]
     t0 = time.perf_counter()
 
     def report(rec) -> None:
@@ -35,14 +48,15 @@ def main() -> None:
               f"drifts {rec.drift_evaluations:,} {rec.wall_time_s:.1f} s (total {time.perf_counter() - t0:.0f} s)",
               file=sys.stderr, flush=True)  # fmt: skip
 
-    vf = solve_to_file(problem, args.out, FLARE_SPEC, progress=report)
+    vf = solve_to_file(problem, args.out, spec, progress=report)
     wall = time.perf_counter() - t0
     h = vf.history
     summary = {
-        "spec": str(FLARE_SPEC), "grid_shape": list(vf.value.grid.shape), "nodes": vf.value.grid.size,
+        "spec": str(spec), "touchdown": args.touchdown, "grid_shape": list(vf.value.grid.shape), "nodes": vf.value.grid.size,
         "status": vf.status, "wall_time_s": wall,
         "peak_memory_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
-        "bellman_sweeps": [sum(1 for x in h if x.level == lv and x.kind == "bellman") for lv in range(2)],
+        "bellman_sweeps": [sum(1 for x in h if x.level == lv and x.kind == "bellman")
+                           for lv in range(len(spec.levels))],
         "last_bellman_rel_change": [x.rel_residual for x in h if x.kind == "bellman"][-1],
         "ranks": list(vf.value.ranks), "storage_bytes": int(vf.value.nbytes),
         "history": [{"iteration": x.iteration, "level": x.level, "kind": x.kind, "rel": x.rel_residual,

@@ -1,6 +1,7 @@
 """One source of equations: the CasADi model equals the numpy/numba one to 1e-10 on 1000 random box states, in
-still air and with a steady wind and another mass, whether those are baked into the graph or NLP parameters;
-the transcription with a wind and mass equals the model, and a solver built once serves every wind and mass."""
+still air and with a steady wind and another mass, whether those are baked into the graph or NLP parameters,
+and with the lowest-wheel touchdown; the transcription with a wind and mass equals the model, and a solver built
+once serves every wind and mass."""
 
 import dataclasses
 import math
@@ -51,6 +52,15 @@ def test_casadi_rhs_equals_numpy_rhs(rng, torque, air):
     base = WINDY if air == "windy" else STILL
     params = dataclasses.replace(base, options=ModelOptions(torque=torque))
     x, u = _box(rng, params)
+    sol = inflow_solution(x, u, params)
+    f = casadi_dynamics(params).map(1000)
+    _check_parity(*f(x.T, u.T, sol[:, [0, 2]].T), x, u, sol, params)
+
+
+def test_casadi_rhs_equals_numpy_rhs_with_the_lowest_wheel_touchdown(rng):
+    params = ModelParams(options=ModelOptions(touchdown="wheel"))
+    x, u = _box(rng, params)
+    x[:300, 0] = rng.uniform(-8.0, 0.0, 300)  # in ground effect, where the wheel offset moves the rotor
     sol = inflow_solution(x, u, params)
     f = casadi_dynamics(params).map(1000)
     _check_parity(*f(x.T, u.T, sol[:, [0, 2]].T), x, u, sol, params)

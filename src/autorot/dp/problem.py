@@ -30,7 +30,7 @@ import hashlib
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from typing import Literal, Protocol, runtime_checkable
 
@@ -336,6 +336,16 @@ class Problem:
                                    "face_cost": 0.0}  # fmt: skip
         base.update(changes)
         return cls(**base)  # type: ignore[arg-type]
+
+    @classmethod
+    def with_touchdown(cls, touchdown: str, **changes: object) -> Problem:
+        """The default problem with its height that of the reference point (``"reference"``) or of the lowest
+        wheel (``"wheel"``; :class:`autorot.model.ModelOptions` ``touchdown``); ``changes`` override fields."""
+        model = changes.pop("model", None) or ModelParams()
+        if not isinstance(model, ModelParams):
+            raise TypeError(f"model = {model!r}: expected a ModelParams")
+        options = replace(model.options, touchdown=touchdown)
+        return cls(model=replace(model, options=options), **changes)  # type: ignore[arg-type]
 
     # ----------------------------------------------------------------------------------------------------
     # identity

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..vehicle import Vehicle, load_vehicle
 
-__all__ = ["ModelOptions", "ModelParams", "Param", "TORQUE_OPTIONS", "WIND_X_MAX", "WIND_Z_MAX"]
+__all__ = ["ModelOptions", "ModelParams", "Param", "TORQUE_OPTIONS", "TOUCHDOWN_OPTIONS", "WIND_X_MAX", "WIND_Z_MAX"]
 
 TORQUE_OPTIONS: dict[str, int] = {"exact": 0, "paper": 1, "energy": 2}
 
@@ -53,12 +53,21 @@ class Param(IntEnum):
     OMEGA0 = 29
     WIND_X = 30  # steady wind along the track, m/s, earth x (forward: a tailwind is positive)
     WIND_Z = 31  # steady vertical wind, m/s, earth z (down: a downdraft is positive)
+    WHEEL_TOUCHDOWN = 32  # 1.0: the state's z is the lowest wheel's (ModelOptions.touchdown = "wheel"), 0.0 off
+    GEAR_MAIN_FWD = 33  # main wheels ahead of the CG, m
+    GEAR_MAIN_BELOW = 34  # main wheels below the CG, m (hub height on the ground minus hub above the CG)
+    GEAR_TAIL_AFT = 35  # tail wheel aft of the CG, m
+    GEAR_TAIL_BELOW = 36  # tail wheel below the CG, m
 
 
 N_PARAMS = len(Param)
 # the entries a still-air model's digest covers: the vector of a model without wind, so that adding the wind
 # entries left the digest of every still-air model (and of every value file solved for one) unchanged
 N_STILL_AIR = int(Param.WIND_X)
+# likewise the entries of a model whose z is the reference point's (ModelOptions.touchdown = "reference"): the
+# gear entries enter the digest only when the touchdown is the lowest wheel's
+N_REFERENCE_POINT = int(Param.WHEEL_TOUCHDOWN)
+TOUCHDOWN_OPTIONS = ("reference", "wheel")
 WIND_X_MAX = 25.0  # m/s, |wind_x| allowed (about 50 kt: beyond the entries autorotation planning is made for)
 WIND_Z_MAX = 10.0  # m/s, |wind_z| allowed
 
@@ -81,6 +90,13 @@ class ModelOptions:
         Add the aerodynamic flap lag (16/gamma)(q/Omega)/(1 - mu^2/2) to beta_1c (not in the paper; default on).
     ground_effect : bool
         Apply the ground-effect factor f_G of eq 12.
+    touchdown : {"reference", "wheel"}
+        What the state's height z is the height of. ``"reference"`` (default, the paper): a point fixed to the
+        airframe, the main wheels at level attitude, so pitching moves no height. ``"wheel"``: the lowest wheel
+        of the vehicle's gear (main wheels ahead of the CG, tail wheel far aft), so that z = 0 is the instant
+        the 6-DOF model touches down; z' = v_z + D'(theta) q with D(theta) the lowest wheel's depth below the CG
+        minus the main wheels' at level attitude (:func:`autorot.model.longitudinal.wheel_offset`). A
+        tail-wheel aircraft pitched up 20 deg in the flare has its tail wheel ~3 m below the reference point.
     """
 
     torque: Literal["exact", "paper", "energy"] = "exact"
@@ -88,8 +104,11 @@ class ModelOptions:
     blend_width: float = 0.05
     pitch_damping: bool = True
     ground_effect: bool = True
+    touchdown: Literal["reference", "wheel"] = "reference"
 
     def __post_init__(self) -> None:
+        if self.touchdown not in TOUCHDOWN_OPTIONS:
+            raise ValueError(f"touchdown = {self.touchdown!r}: expected one of {list(TOUCHDOWN_OPTIONS)}")
         if self.torque not in TORQUE_OPTIONS:
             raise ValueError(f"torque = {self.torque!r}: expected one of {sorted(TORQUE_OPTIONS)}")
         if not (math.isfinite(self.blend_width) and 0.0 < self.blend_width <= 0.5):
@@ -188,6 +207,11 @@ class ModelParams:
         p[Param.OMEGA0] = v.rotor_speed_nominal
         p[Param.WIND_X] = self.wind_x
         p[Param.WIND_Z] = self.wind_z
+        p[Param.WHEEL_TOUCHDOWN] = 1.0 if o.touchdown == "wheel" else 0.0
+        p[Param.GEAR_MAIN_FWD] = v.gear_main_fwd_of_cg
+        p[Param.GEAR_MAIN_BELOW] = v.hub_height_on_ground - v.hub_height_above_cg
+        p[Param.GEAR_TAIL_AFT] = v.gear_tail_aft_of_cg
+        p[Param.GEAR_TAIL_BELOW] = v.gear_tail_below_cg
         p.setflags(write=False)
         return p
 
@@ -195,9 +219,13 @@ class ModelParams:
     def digest(self) -> str:
         """A stable sha256 of the parameter vector (goes into files that depend on the model).
 
-        In still air the wind entries are left out, so the digest is that of the vector before they existed.
+        In still air the wind entries are left out, and with the reference-point touchdown the gear entries,
+        so the digest is that of the vector before they existed.
         """
-        p = self.vector[:N_STILL_AIR] if self.still_air else self.vector
+        if self.options.touchdown == "wheel":
+            p = self.vector
+        else:
+            p = self.vector[:N_STILL_AIR] if self.still_air else self.vector[:N_REFERENCE_POINT]
         return hashlib.sha256(np.ascontiguousarray(p).tobytes()).hexdigest()
 
     def __hash__(self) -> int:

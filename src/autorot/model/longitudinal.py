@@ -106,11 +106,58 @@ def hub_plane_velocities(vx, vz, theta, p):
 
 
 @register_jitable
+def wheel_depths(theta, p):
+    """Depths below the CG (m) of the main and the tail wheels at pitch ``theta`` (nose-up positive)."""
+    c, s = np.cos(theta), np.sin(theta)
+    main = p[Param.GEAR_MAIN_BELOW] * c - p[Param.GEAR_MAIN_FWD] * s
+    tail = p[Param.GEAR_TAIL_BELOW] * c + p[Param.GEAR_TAIL_AFT] * s
+    return main, tail
+
+
+@register_jitable
+def wheel_offset(theta, p):
+    """D(theta): how far the lowest wheel is below the reference point (the main wheels at level attitude), m.
+
+    0 at level attitude; for the S-58 (tail wheel 9 m aft, 1.44 m below the CG; main wheels 1 m ahead, 1.96 m
+    below) the tail wheel is the lowest above ~3 deg nose up, D(12 deg) = 1.32 m, D(24 deg) = 3.02 m.
+    """
+    main, tail = wheel_depths(theta, p)
+    return np.maximum(main, tail) - p[Param.GEAR_MAIN_BELOW]
+
+
+@register_jitable
+def wheel_offset_slope(theta, p):
+    """dD/dtheta (m/rad) of :func:`wheel_offset`: that of the lowest wheel (the mean of both where they tie)."""
+    main, tail = wheel_depths(theta, p)
+    c, s = np.cos(theta), np.sin(theta)
+    d_main = -p[Param.GEAR_MAIN_BELOW] * s - p[Param.GEAR_MAIN_FWD] * c
+    d_tail = -p[Param.GEAR_TAIL_BELOW] * s + p[Param.GEAR_TAIL_AFT] * c
+    return 0.5 * (d_main + d_tail) + 0.5 * np.sign(tail - main) * (d_tail - d_main)
+
+
+@register_jitable
+def reference_point_z(z, theta, p):
+    """The reference point's z (m, down) from the state's: z itself, or ``z - D(theta)`` when z is the lowest
+    wheel's (``ModelOptions.touchdown = "wheel"``). The ground effect is a function of the reference point's."""
+    if p[Param.WHEEL_TOUCHDOWN] == 0.0:
+        return z
+    return z - wheel_offset(theta, p)
+
+
+@register_jitable
+def height_rate(vz, theta, q, p):
+    """z' (m/s, down) of the state's height: v_z, plus ``D'(theta) q`` when z is the lowest wheel's."""
+    if p[Param.WHEEL_TOUCHDOWN] == 0.0:
+        return vz
+    return vz + wheel_offset_slope(theta, p) * q
+
+
+@register_jitable
 def induced_velocity_inputs(z, vx, vz, theta, omega, p):
     """(u, w, Omega R, kappa f_G): what the inflow solve needs from the (ground-relative) state."""
     vxa, vza = air_velocity(vx, vz, p)
     u, w = hub_plane_velocities(vxa, vza, theta, p)
-    return u, w, omega * p[Param.RADIUS], p[Param.KAPPA] * ground_effect_factor(z, p)
+    return u, w, omega * p[Param.RADIUS], p[Param.KAPPA] * ground_effect_factor(reference_point_z(z, theta, p), p)
 
 
 @register_jitable
@@ -168,7 +215,7 @@ def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
 def derivatives_given_inflow(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p):
     """Eq 8: the six state derivatives given the ideal induced velocity ``nu_m`` (the inflow residual = 0).
 
-    The state is ground-relative and so are z' = v_z and the accelerations (a steady wind moves the frame
+    The state is ground-relative and so are z' = v_z (:func:`height_rate`) and the accelerations (a steady wind moves the frame
     uniformly); the loads are those of the air-relative velocity (:func:`air_velocity`).
     """
     ld = rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p)
@@ -188,7 +235,7 @@ def derivatives_given_inflow(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
         Param.IYY
     ]
     omega_dot = -torque / p[Param.ROTOR_INERTIA]
-    return vz, vx_dot, vz_dot, q, q_dot, omega_dot
+    return height_rate(vz, theta, q, p), vx_dot, vz_dot, q, q_dot, omega_dot
 
 
 # ---------------------------------------------------------------------------------------------------------
