@@ -50,6 +50,23 @@ def test_bad_input_is_one_clear_error(value, call, match):
         call(value)
 
 
+def test_sweep_checks_landability_with_the_sweeps_problem(value, monkeypatch):
+    # the landability bound of a sweep is the direct method on the problem the sweep plans with (the check
+    # itself is tested in tests/analysis/test_montecarlo.py); without it, no check
+    from autorot.analysis import montecarlo as mc
+    from autorot.dp import Problem
+
+    seen = []
+    monkeypatch.setattr(mc, "run_sweep", lambda config, flight, **kw: seen.append(kw["landability"]))
+    problem = Problem()
+    policy = value.policy(problem)
+    autorot.sweep(2, policy, problem=problem, landability=True, workers=0)
+    autorot.sweep(2, policy, problem=problem, workers=0)
+    assert isinstance(seen[0], mc.LandabilityCheck) and seen[0].problem is problem
+    assert seen[0].rotor_floor == 0.60
+    assert seen[1] is None
+
+
 def test_plan_refuses_a_problem_that_is_not_one(value):
     with pytest.raises(TypeError, match="expected an autorot.dp.Problem"):
         autorot.plan("1", value, problem="s58")

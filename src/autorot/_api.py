@@ -431,6 +431,7 @@ def sweep(
     rotor_floor: float = 0.60,
     workers: int | None = None,
     scheduler: str | None = None,
+    landability: bool = False,
     out: str | os.PathLike | None = None,
     progress: bool = False,
 ) -> SweepResult:
@@ -467,6 +468,11 @@ def sweep(
         Local process-pool size (default: the CPU count; 0: this process).
     scheduler : str, optional
         A dask.distributed scheduler address (needs the ``[dist]`` extra).
+    landability : bool
+        Also check every run's landability: whether the direct method (CasADi + IPOPT, the ``[direct]`` extra)
+        lands the 3-DOF model from the run's entry state with its mass and steady wind
+        (:class:`~autorot.analysis.montecarlo.LandabilityCheck`); ``summary()`` then reports ``landable`` and
+        ``safe / landable``.
     out : path-like, optional
         Write the runs as netCDF (needs xarray, the ``[dist]`` extra).
     progress : bool
@@ -484,16 +490,16 @@ def sweep(
     config = mc.SweepConfig(runs=runs, seed=seed) if config is None else config
     if feedback and (replan_rate_hz is not None or scheduled):
         raise ValueError("feedback=True flies the value function itself: no replan_rate_hz, no scheduled planner")
+    if landability and importlib.util.find_spec("casadi") is None:  # before any slow work
+        raise ImportError("landability=True needs the direct method's CasADi: pip install 'autorot[direct]'")
     limits = SafeLandingLimits(rotor=rotor_floor)
-    if scheduled:
-        planner = mc.ScheduledPlanner()
-    else:
-        problem = _problem(problem)
-        planner = mc.FTDPPlanner(problem=problem, value=_policy(value, problem))
+    problem = _problem(problem)
+    planner = mc.ScheduledPlanner() if scheduled else mc.FTDPPlanner(problem=problem, value=_policy(value, problem))
+    check = mc.LandabilityCheck(problem=problem, rotor_floor=limits.rotor) if landability else None
     flight = mc.ClosedLoopFlight(planner=planner, vehicle=config.vehicle, replan_rate_hz=replan_rate_hz, gains=gains,
                                  limits=limits, feedback=FeedbackOptions() if feedback else None)  # fmt: skip
     with mc.sweep_executor(scheduler, workers) as executor:
-        result = mc.run_sweep(config, flight, executor=executor, progress=progress)
+        result = mc.run_sweep(config, flight, executor=executor, landability=check, progress=progress)
     if out is not None:
         result.write(out)
     return result
