@@ -59,6 +59,18 @@ def test_plan_verdict_and_keys_at_a_low_start_that_touches_down(value):
     assert d["predicted_cost"] == pytest.approx(float(value.evaluate(PROBLEM.normalize(x0)[None, :])[0]), rel=1e-12)
 
 
+def test_a_plan_of_the_lowest_wheel_model_holds_the_tail_wheels_height(value):
+    # nose up 15 deg and pitching up 10 deg/s, 0.5 m over the ground: the lowest wheel (the tail wheel) falls
+    # ~1.5 m/s faster than the reference point; the trajectory says which height it holds (what the tracker
+    # follows)
+    wheel = Problem.with_touchdown("wheel")
+    x0 = np.array([-0.5, 2.0, 3.0, np.radians(15.0), np.radians(10.0), PROBLEM.model.vehicle.rotor_speed_nominal])
+    ref = plan(x0, PROBLEM, ValuePolicy(PROBLEM, value), repair_with=None).trajectory
+    ours = plan(x0, wheel, ValuePolicy(wheel, value), repair_with=None).trajectory
+    assert (ref.height, ours.height) == ("reference", "wheel")
+    assert ours.x[1, 0] - ref.x[1, 0] > 0.04  # 0.05 s: the tail wheel 5 cm lower
+
+
 @pytest.mark.parametrize("termination", [Termination.TOUCHDOWN, Termination.TIME_LIMIT])
 def test_trajectory_cost_is_the_discounted_integral_in_closed_form(termination):
     """J of planner.md sec. 1 on a held state: g (1 - e^{-beta T})/beta + e^{-beta T} psi, psi the terminal or

@@ -81,3 +81,42 @@ def test_no_replanning_below_the_floor_height(model, state):
     assert Replanner(planner, model, rate_hz=10.0, floor_height=50.0).update(0.1, state) is not None
     with pytest.raises(ValueError, match=r"replan floor height = -1 m: must be a finite number >= 0"):
         Replanner(planner, model, rate_hz=10.0, floor_height=-1)
+
+
+def _pitched(state, theta_deg):
+    from autorot.sim6dof.rigid_body import quat_from_euler
+    from autorot.sim6dof.state import State as S6
+
+    x = np.array(state)
+    x[S6.Q0 : S6.Q3 + 1] = quat_from_euler(0.0, np.radians(theta_deg), 0.0)
+    return x
+
+
+def test_the_planning_height_is_the_reference_points_or_the_lowest_wheels(model, state):
+    # pitched 20 deg nose up the tail wheel (9 m aft of the CG) is metres below the level-attitude main wheels:
+    # a planner of the lowest-wheel model (ModelOptions.touchdown = "wheel") is given that height
+    from autorot.model import ModelOptions, ModelParams
+    from autorot.model.longitudinal import wheel_offset
+    from autorot.sim6dof import lowest_wheel_height
+    from autorot.tracking.tracker import TrackerError, measure
+
+    x = _pitched(state, 20.0)
+    ref, wheel = three_dof_state(x, model), three_dof_state(x, model, "wheel")
+    assert wheel[0] == -lowest_wheel_height(x, model.gear)
+    offset = float(wheel_offset(np.radians(20.0), ModelParams(options=ModelOptions(touchdown="wheel")).vector))
+    assert wheel[0] - ref[0] == pytest.approx(offset, abs=1e-9)  # the 3-DOF model's own offset
+    assert offset > 2.0
+    np.testing.assert_array_equal(wheel[1:], ref[1:])
+    assert measure(x, model.gear, plan_height="wheel").track_height == -wheel[0]
+    assert measure(x, model.gear).track_height == pytest.approx(-ref[0], abs=1e-12)
+    with pytest.raises(TrackerError, match="plan height = 'tail'"):
+        measure(x, model.gear, plan_height="tail")
+
+
+def test_a_wheel_replanner_asks_at_the_lowest_wheels_height(model, state):
+    planner = RecordingPlanner()
+    x = _pitched(state, 15.0)
+    Replanner(planner, model, 10.0, height="wheel").update(0.1, x)
+    Replanner(planner, model, 10.0).update(0.1, x)
+    np.testing.assert_array_equal(planner.calls[0], three_dof_state(x, model, "wheel"))
+    np.testing.assert_array_equal(planner.calls[1], three_dof_state(x, model))

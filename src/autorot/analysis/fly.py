@@ -195,7 +195,8 @@ def plan_and_track(
         from .montecarlo import FTDPPlanner
 
         model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
-        replanner = Replanner(FTDPPlanner(problem=problem, value=value).greedy(), model, replan_rate_hz)
+        replanner = Replanner(FTDPPlanner(problem=problem, value=value).greedy(), model, replan_rate_hz,
+                              height=problem.model.options.touchdown)
     tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim, replanner=replanner,
                     safe=safe)
     return FlyResult(reference=reference, initial_state=np.asarray(trajectory.x[0], dtype=float),

@@ -389,6 +389,11 @@ class FTDPPlanner:
 
         return plan(x, self.problem, self.value, repair_with=self.repair).trajectory
 
+    @property
+    def height(self) -> str:
+        """What the planned z is the height of: the problem model's ``touchdown`` ("reference" or "wheel")."""
+        return self.problem.model.options.touchdown
+
     def greedy(self) -> FTDPPlanner:
         """This planner without the repair: the in-flight replanner's (a repair takes ~0.6 s, a greedy plan
         ~60 ms, README planner speed; a 10 Hz loop has 100 ms)."""
@@ -416,6 +421,8 @@ class ScheduledPlanner:
         from ..tracking.tracker import scheduled_autorotation
 
         return scheduled_autorotation(np.asarray(x, dtype=float))
+
+    height = "reference"  # the scheduled law plans the reference point's height
 
     def describe(self) -> dict[str, Any]:
         return {"planner": "scheduled"}
@@ -506,7 +513,7 @@ class ClosedLoopFlight:
             x = hist.x[-1].copy()
         if self.feedback is not None:
             return self._fly_feedback(run, vehicle, model, trim, x, min_rotor, t_start)
-        x3 = three_dof_state(x, model)
+        x3 = three_dof_state(x, model, self.planner.height)
         entry = tuple(float(v) for v in x3)
         t_plan = time.perf_counter()
         try:
@@ -519,7 +526,7 @@ class ClosedLoopFlight:
         replanner = None
         if self.replan_rate_hz is not None:
             greedy = self.planner.greedy() if isinstance(self.planner, FTDPPlanner) else self.planner
-            replanner = Replanner(greedy, model, self.replan_rate_hz)
+            replanner = Replanner(greedy, model, self.replan_rate_hz, height=self.planner.height)
         try:
             res = track(trajectory, vehicle, gains=self.gains, model=model, trim=trim, x0=x,
                         wind=run.wind.shifted(run.delay), extra_time_s=self.extra_time_s, safe=self.limits,
@@ -564,7 +571,7 @@ class ClosedLoopFlight:
             res.history.status.value,
             t_start,
             run.delay,
-            entry_state=tuple(float(v) for v in three_dof_state(x, model)),
+            entry_state=tuple(float(v) for v in three_dof_state(x, model, self.planner.height)),
             plan_time=res.policy_time_s / max(res.policy_calls, 1),
             replans=res.policy_calls,
         )

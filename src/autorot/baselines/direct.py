@@ -408,7 +408,7 @@ def certify(
     m = max(1, math.ceil(h / options.certificate_step - 1e-9))
     run = rollout(np.asarray(x0, dtype=float), _HeldControls(controls, m), problem.model, dt=h / m,
                   t_max=final_time + 5.0)  # fmt: skip
-    traj = trajectory_from_rollout(run)
+    traj = trajectory_from_rollout(run, height=problem.model.options.touchdown)
     x = run.x
     om0 = problem.model.vehicle.rotor_speed_nominal
     lim = options.limits(problem)
@@ -788,7 +788,8 @@ class DirectSolver:
         t = np.linspace(0.0, t_final, self.options.intervals + 1)
         traj = Trajectory(t=t, x=x, u=u, termination=Termination.TOUCHDOWN,
                           message=f"direct solution ({self.solver_label}, {att.solver_status}): touchdown at "
-                                  f"t = {t_final:.3f} s", reference=smooth_reference(t, x))  # fmt: skip
+                                  f"t = {t_final:.3f} s", reference=smooth_reference(t, x),
+                          height=self.problem.model.options.touchdown)  # fmt: skip
         om0 = self.problem.model.vehicle.rotor_speed_nominal
         t_td = float(cert.trajectory.t[-1])
         return DirectResult(

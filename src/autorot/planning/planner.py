@@ -173,7 +173,7 @@ def plan(
     t0 = time.perf_counter()
     r = policy.rollout(x0, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
     r, report = repaired(r, policy, problem, repair_with, dt=dt, t_max=t_max)
-    traj = trajectory_from_rollout(r, n_points)
+    traj = trajectory_from_rollout(r, n_points, height=problem.model.options.touchdown)
     elapsed = time.perf_counter() - t0
     safe = r.termination is Termination.TOUCHDOWN and bool(problem.is_safe_landing(r.x[-1]))
     predicted = float(policy.value.evaluate(problem.normalize(x0)[None, :])[0])

@@ -28,6 +28,7 @@ class Trajectory:
     termination: Termination
     message: str
     reference: SmoothReference
+    height: str = "reference"  # what z is the height of: the 3-DOF reference point, or the lowest "wheel"
 
     @property
     def touchdown(self) -> np.ndarray | None:
@@ -73,7 +74,8 @@ class Trajectory:
                 "columns": {k: v.tolist() for k, v in self.columns().items()}}  # fmt: skip
 
 
-def trajectory_from_rollout(r: Rollout, n_points: int = 20) -> Trajectory:
-    """Attach the smooth reference (``n_points`` Hermite knots) to a rollout."""
+def trajectory_from_rollout(r: Rollout, n_points: int = 20, height: str = "reference") -> Trajectory:
+    """Attach the smooth reference (``n_points`` Hermite knots) to a rollout; ``height`` is the model's
+    :class:`~autorot.model.ModelOptions` ``touchdown`` (what the state's z is the height of)."""
     return Trajectory(t=r.t, x=r.x, u=r.u, termination=r.termination, message=r.message,
-                      reference=smooth_reference(r.t, r.x, n_points))  # fmt: skip
+                      reference=smooth_reference(r.t, r.x, n_points), height=height)  # fmt: skip

@@ -161,10 +161,7 @@ class FeedbackOptions:
 
 def policy_state(x: FloatArray, model: HelicopterModel, height: str = "wheel") -> FloatArray:
     """The 3-DOF state the policy is asked at for the 6-DOF state ``x`` (module docstring): SI, not clamped."""
-    x3 = three_dof_state(x, model)
-    if height == "wheel":
-        x3[0] = -measure(np.asarray(x, dtype=float), model.gear).height
-    return x3
+    return three_dof_state(x, model, "wheel" if height == "wheel" else "reference")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -38,17 +38,19 @@ MIN_RATE_HZ = 1.0  # below this a "replan" is a second plan, not a loop
 MAX_RATE_HZ = 100.0  # the tracker's own rate (gains.period 0.01 s) bounds it
 
 
-def three_dof_state(x: FloatArray, model: HelicopterModel) -> FloatArray:
+def three_dof_state(x: FloatArray, model: HelicopterModel, height: str = "reference") -> FloatArray:
     """The 3-DOF planning state (z, v_x, v_z, theta, q, Omega; SI) of a 6-DOF state (what the planner is given).
 
-    z is minus the height of the 3-DOF reference point (:func:`autorot.tracking.tracker.measure`), v_x and v_z
+    z is minus the height of the 3-DOF reference point, or with ``height="wheel"`` of the lowest wheel (the
+    planning model's :class:`~autorot.model.ModelOptions` ``touchdown``; :func:`autorot.tracking.tracker.measure`),
+    v_x and v_z
     the earth north and down velocities (the tracker flies the trajectory northwards), theta the Euler pitch,
     q the body pitch rate, Omega the mean blade speed about the shaft (hub speed less the mean lag rate: the
     hub alone dips for ~0.1 s after the failure while the blades, which carry the energy, do not).
     """
     from .tracker import measure  # tracker imports this module
 
-    m = measure(np.asarray(x, dtype=float), model.gear)
+    m = measure(np.asarray(x, dtype=float), model.gear, plan_height=height)
     nb = model.vehicle.n_blades
     lag_rates = x[int(State.BLADES) + 3 * nb : int(State.BLADES) + 4 * nb]
     return np.array([-m.track_height, m.v_earth[0], m.v_earth[2], m.euler[1], m.rates[1],
@@ -89,7 +91,7 @@ class Replanner:
     """
 
     def __init__(self, planner: Callable[[FloatArray], Trajectory], model: HelicopterModel, rate_hz: float,
-                 floor_height: float = 0.0) -> None:  # fmt: skip
+                 floor_height: float = 0.0, height: str = "reference") -> None:  # fmt: skip
         if not callable(planner):
             raise TypeError(f"planner must be callable, got {type(planner).__name__}")
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ):
@@ -99,6 +101,7 @@ class Replanner:
             raise ValueError(f"replan floor height = {floor_height!r} m: must be a finite number >= 0")
         self.planner, self.model, self.rate_hz = planner, model, float(rate_hz)
         self.floor_height = float(floor_height)
+        self.height = height  # what the planner's z is the height of (three_dof_state)
         self.period = 1.0 / self.rate_hz
         self.log = ReplanLog()
         self._next_t = self.period  # the flight starts on the initial plan
@@ -108,7 +111,7 @@ class Replanner:
         if t + 1e-9 < self._next_t:
             return None
         self._next_t = (math.floor(t / self.period + 1e-9) + 1) * self.period  # the next multiple of the period
-        x3 = three_dof_state(x, self.model)
+        x3 = three_dof_state(x, self.model, self.height)
         if -x3[0] < self.floor_height:
             return None
         t0 = time.perf_counter()

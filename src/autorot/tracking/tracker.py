@@ -313,7 +313,7 @@ class Measurement(NamedTuple):
     """What the tracker reads from the 6-DOF state (SI, rad)."""
 
     height: float  #: lowest wheel above the ground, m (touchdown, reset and near-ground envelopes)
-    track_height: float  #: height of the 3-DOF reference point, m (what the trajectory's z = -height means)
+    track_height: float  #: height the trajectory's z = -height means, m (the 3-DOF reference point's, by default)
     y: float  #: earth lateral position, m
     v_earth: FloatArray  #: (3,) earth velocity (north, east, down), m/s
     v_body: FloatArray  #: (3,) body velocity (u, v, w), m/s
@@ -322,18 +322,25 @@ class Measurement(NamedTuple):
     rotor: float = 1.0  #: hub rotor speed, fraction of Ω_0 (the rotor-energy limiter, :class:`EnergyGains`)
 
 
-def measure(x: FloatArray, gear: FloatArray, rotor_speed_nominal: float | None = None) -> Measurement:
+def measure(x: FloatArray, gear: FloatArray, rotor_speed_nominal: float | None = None,
+            plan_height: str = "reference") -> Measurement:  # fmt: skip
     """Extract the tracker's measurement from a 6-DOF state ``x`` (wheel points ``gear``, (3, 3) m, body axes).
 
-    ``track_height`` is the CG height less the depth of the lowest wheel below the CG at level attitude: the
-    3-DOF model's height, whose z = 0 is "wheels on the ground at level attitude" (model eq 12, z0). The lowest
-    wheel itself moves by metres against it in a flare (the tail wheel is 9 m aft of the CG), which is right for
-    the ground-contact logic but not for following the planned height. ``rotor`` is ``Ω / rotor_speed_nominal``
-    (1.0 when the nominal speed is not given).
+    ``track_height`` is the height a trajectory's z means (:attr:`Trajectory.height
+    <autorot.planning.Trajectory>`, ``plan_height``). For ``"reference"`` it is the CG height less the depth of
+    the lowest wheel below the CG at level attitude: the 3-DOF model's height, whose z = 0 is "wheels on the
+    ground at level attitude" (model eq 12, z0). The lowest wheel itself moves by metres against it in a flare
+    (the tail wheel is 9 m aft of the CG), which is right for the ground-contact logic but not for following a
+    plan of the reference point. For ``"wheel"`` (a plan of the model whose height is the lowest wheel's,
+    :class:`~autorot.model.ModelOptions` ``touchdown``) it is the lowest wheel's. ``rotor`` is
+    ``Ω / rotor_speed_nominal`` (1.0 when the nominal speed is not given).
     """
+    if plan_height not in ("reference", "wheel"):
+        raise TrackerError(f"plan height = {plan_height!r}: expected 'reference' or 'wheel'")
+    wheel = lowest_wheel_height(x, gear)
     return Measurement(
-        height=lowest_wheel_height(x, gear),
-        track_height=float(-x[State.Z] - np.max(gear[:, 2])),
+        height=wheel,
+        track_height=wheel if plan_height == "wheel" else float(-x[State.Z] - np.max(gear[:, 2])),
         y=float(x[State.Y]),
         v_earth=np.asarray(earth_velocity(x), dtype=float),
         v_body=np.array(x[State.U : State.W + 1], dtype=float),
@@ -776,7 +783,7 @@ class _Recorder:
 
     def __call__(self, t: float, x: FloatArray, u_prev: FloatArray) -> FloatArray:
         if self.calls % self.every == 0:
-            m = measure(x, self.gear, self.rotor_speed_nominal)
+            m = measure(x, self.gear, self.rotor_speed_nominal, self.trajectory.height)
             if self.state is None:
                 self.state = self.tracker.initial_state(m)
             elif self.replanner is not None and self.state.mode is TrackerMode.TRACKING:
