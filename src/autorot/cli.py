@@ -314,19 +314,30 @@ def _levels(text: str) -> tuple[int, ...]:
     return levels
 
 
-def _problem(vehicle: str):
+TOUCHDOWN_HELP = ("what the planning model's height is the height of: the lowest wheel (the instant the aircraft "
+                  "touches down) or the paper's reference point, the main wheels at level attitude (default: the "
+                  "packaged value function's, %(default)s)")
+
+
+def _add_touchdown(p) -> None:
+    from .dp.problem import DEFAULT_TOUCHDOWN
+
+    p.add_argument("--touchdown", choices=["wheel", "reference"], default=DEFAULT_TOUCHDOWN, help=TOUCHDOWN_HELP)
+
+
+def _problem(vehicle: str, touchdown: str):
     from .dp import Problem
     from .model import ModelParams
     from .vehicle import load_vehicle
 
-    return Problem(model=ModelParams(vehicle=load_vehicle(vehicle)))
+    return Problem.with_touchdown(touchdown, model=ModelParams(vehicle=load_vehicle(vehicle)))
 
 
 def _cmd_solve(args: argparse.Namespace) -> None:
     from ._files import OutputPathError, check_output_path
     from .io import default_cache_dir, solve_budget, solve_to_file
 
-    problem = _problem(args.vehicle)
+    problem = _problem(args.vehicle, args.touchdown)
     spec = _solve_spec(args)
     out = args.out
     if out is None:  # the user cache: made if absent, then checked like a path given
@@ -449,6 +460,7 @@ def _add_solve(sub) -> None:
                                    "memory and time are estimated (on stderr) and a solve that does not fit in the "
                                    "free memory (or --max-memory) is refused.")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    _add_touchdown(p)
     from .io import GRID_KINDS
 
     specs = _solver_specs()
@@ -556,7 +568,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planner import check_initial_state, plan
     from .planning.repair import RolloutRepair
 
-    problem = _problem(args.vehicle)
+    problem = _problem(args.vehicle, args.touchdown)
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)
     policy, _ = _value_for(problem, args.value, "plan")
     result = plan(x0, problem, policy, repair_with=None if args.no_repair else RolloutRepair())
@@ -622,6 +634,7 @@ def _add_plan(sub) -> None:
     _add_initial_state(p)
     p.add_argument("--value", help=VALUE_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    _add_touchdown(p)
     p.add_argument("--csv", type=_CSV, help="write the trajectory as CSV (.csv, units in the header)")
     p.add_argument("--plot", type=_FIGURE, help="write the paper's Fig. 4 panels for this trajectory (.png, .pdf, "
                    ".svg)")  # fmt: skip
@@ -643,7 +656,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from .analysis.compare import check_state, compare
     from .baselines.direct import DirectOptions, DirectSolver, SolverUnavailableError
 
-    problem = _problem(args.vehicle)
+    problem = _problem(args.vehicle, args.touchdown)
     options = DirectOptions(solver=args.solver, intervals=args.intervals)
     x0 = check_state(_initial_state(args, problem.model.vehicle), problem, options)  # before any slow work
     try:
@@ -706,6 +719,7 @@ def _add_compare(sub) -> None:
     _add_initial_state(p)
     p.add_argument("--value", help=VALUE_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    _add_touchdown(p)
     p.add_argument("--solver", choices=["ipopt", "sqpmethod", "snopt"], default="ipopt",
                    help="NLP solver of the direct method (default ipopt; snopt needs its library)")  # fmt: skip
     p.add_argument("--intervals", type=_int_in(4, 1000, "shooting intervals of the direct method"), default=40,
@@ -730,7 +744,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     from .analysis.fly import plan_and_track
     from .planning.planner import check_initial_state
 
-    problem = _problem(args.vehicle)
+    problem = _problem(args.vehicle, args.touchdown)
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)  # before any slow work
     _check_replan_rate(args.replan_rate)
     limits = _limits_for(args.rotor_floor)
@@ -878,6 +892,7 @@ def _add_track(sub) -> None:
                         "as in autorot compare) or 6dof (DirectOptions.for_6dof: blade-loading limit 0.12 and "
                         "touchdown pitch <= 3 deg, for the 6-DOF rotor and tail wheel)")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    _add_touchdown(p)
     p.add_argument("--replan-rate", type=_finite_float, metavar="HZ",
                    help="--reference ftdp: replan from the current 6-DOF state at this rate while tracking "
                         "(1-100 Hz; default: fly the first plan open loop)")  # fmt: skip
@@ -903,7 +918,7 @@ def _floats_arg(text: str) -> tuple[float, ...]:
 def _cmd_hv(args: argparse.Namespace) -> None:
     from .analysis.hv import PLANNERS, check_hv_inputs, hv_diagram
 
-    problem = _problem(args.vehicle)
+    problem = _problem(args.vehicle, args.touchdown)
     speeds, heights = check_hv_inputs(problem, speeds=args.speeds, heights=args.heights, delay_s=args.delay,
                                       tol_m=args.tol)  # fmt: skip
     if args.repair is not None and args.method != "ftdp":
@@ -985,6 +1000,7 @@ def _add_hv(sub) -> None:
                    "(slower: seconds per unsafe point); 'none': the greedy plans alone")  # fmt: skip
     p.add_argument("--value", help=VALUE_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    _add_touchdown(p)
     p.add_argument("--plot", type=_FIGURE, help="write the H-V chart (.png, .pdf, .svg)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_hv)
@@ -1019,7 +1035,7 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     if args.landability and importlib.util.find_spec("casadi") is None:
         raise UserError("--landability needs the direct method's CasADi: pip install 'autorot[direct]'")
     gains = _gains_for(args.gains)  # before any slow work
-    problem = _problem(args.vehicle)
+    problem = _problem(args.vehicle, args.touchdown)
     if args.planner == "ftdp":
         planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value, "sweep")[0])
     else:
@@ -1084,6 +1100,7 @@ def _add_sweep(sub) -> None:
                         "landable and the landable runs lost")  # fmt: skip
     p.add_argument("--rotor-floor", type=_finite_float, default=60.0, metavar="PCT", help=ROTOR_FLOOR_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
+    _add_touchdown(p)
     p.add_argument("--gains", help=GAINS_HELP)
     p.add_argument("--out", type=_output((".nc",), "results file"),
                    help="results file, .nc (netCDF; default sweep-<config hash>[-replan|-feedback].nc)")

@@ -38,7 +38,7 @@ import numpy as np
 from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
-from ..model import ModelParams, State, normalized_rhs
+from ..model import ModelOptions, ModelParams, State, normalized_rhs
 from ..model.longitudinal import control_scale, state_scale
 
 __all__ = [
@@ -56,6 +56,9 @@ __all__ = [
 PROBLEM_FORMAT = "autorot-problem/1"  # part of the digest: bump when the meaning of a field changes
 
 Faces = Literal["absorbing", "clamped", "soft"]
+# what the default problem's height is the height of (autorot.model.ModelOptions ``touchdown``): the packaged
+# value function's problem, and the default of every command's --touchdown
+DEFAULT_TOUCHDOWN = "reference"
 LandingPenalty = Literal["step", "exceedance"]
 FloatArray = NDArray[np.float64]
 
@@ -247,7 +250,7 @@ class Problem:
     On the ground the value is psi itself (the ground nodes are absorbing).
     """
 
-    model: ModelParams = field(default_factory=ModelParams)
+    model: ModelParams = field(default_factory=lambda: ModelParams(options=ModelOptions(touchdown=DEFAULT_TOUCHDOWN)))
     diffusion_sigma: tuple[float, ...] = (1e-9,) * 6
     stage_weights: tuple[float, ...] = TUNED_STAGE_WEIGHTS
     terminal_weights: tuple[float, ...] = PAPER_TERMINAL_WEIGHTS
