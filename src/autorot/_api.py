@@ -432,6 +432,7 @@ def sweep(
     workers: int | None = None,
     scheduler: str | None = None,
     landability: bool = False,
+    wind_aware: bool = False,
     out: str | os.PathLike | None = None,
     progress: bool = False,
 ) -> SweepResult:
@@ -473,6 +474,9 @@ def sweep(
         lands the 3-DOF model from the run's entry state with its mass and steady wind
         (:class:`~autorot.analysis.montecarlo.LandabilityCheck`); ``summary()`` then reports ``landable`` and
         ``safe / landable``.
+    wind_aware : bool
+        Tell the planner each run's steady along-track wind: plan with the packaged value-function family
+        (:meth:`autorot.io.ValueFamily.packaged`) blended at it (``value`` must then be None).
     out : path-like, optional
         Write the runs as netCDF (needs xarray, the ``[dist]`` extra).
     progress : bool
@@ -494,7 +498,16 @@ def sweep(
         raise ImportError("landability=True needs the direct method's CasADi: pip install 'autorot[direct]'")
     limits = SafeLandingLimits(rotor=rotor_floor)
     problem = _problem(problem)
-    planner = mc.ScheduledPlanner() if scheduled else mc.FTDPPlanner(problem=problem, value=_policy(value, problem))
+    if wind_aware and (scheduled or value is not None):
+        raise ValueError("wind_aware=True plans with the packaged value-function family: no value, not scheduled")
+    if wind_aware:
+        from .io import ValueFamily
+
+        family = ValueFamily.packaged(problem)
+        planner = mc.FTDPPlanner(problem=problem, value=family.policy(), family=family)
+    else:
+        planner = mc.ScheduledPlanner() if scheduled else mc.FTDPPlanner(problem=problem,
+                                                                         value=_policy(value, problem))
     check = mc.LandabilityCheck(problem=problem, rotor_floor=limits.rotor) if landability else None
     flight = mc.ClosedLoopFlight(planner=planner, vehicle=config.vehicle, replan_rate_hz=replan_rate_hz, gains=gains,
                                  limits=limits, feedback=FeedbackOptions() if feedback else None)  # fmt: skip

@@ -325,6 +325,36 @@ def _add_touchdown(p) -> None:
     p.add_argument("--touchdown", choices=["wheel", "reference"], default=DEFAULT_TOUCHDOWN, help=TOUCHDOWN_HELP)
 
 
+WIND_HELP = ("steady wind along the track the planner is told of, m/s (tailwind positive; default 0): planned "
+             "with the value-function family's blend at that wind (packaged members at -5, 0 and 5 m/s) or with "
+             "--value, a file solved for it")
+MASS_HELP = "gross mass the planner is told of, kg (default: the vehicle's)"
+
+
+def _add_air(p) -> None:
+    p.add_argument("--wind", type=_finite_float, default=0.0, help=WIND_HELP)
+    p.add_argument("--mass", type=_finite_float, help=MASS_HELP)
+
+
+def _planning_problem_and_policy(args: argparse.Namespace, command: str):
+    """``(problem, policy)`` for ``args``: the default problem and value, or at ``--wind``/``--mass`` the
+    packaged family's (or ``--value``, a file solved for that wind and mass)."""
+    from .io import ValueFamily, family_member_problem
+
+    problem = _problem(args.vehicle, args.touchdown)
+    mass = problem.model.vehicle.mass if args.mass is None else args.mass
+    if not mass > 0.0:
+        raise UserError(f"--mass {args.mass:g} kg: must be positive")
+    factor = mass / problem.model.vehicle.mass
+    if args.wind == 0.0 and factor == 1.0:
+        return problem, _value_for(problem, args.value, command)[0]
+    if args.value is not None:
+        problem = family_member_problem(args.wind, factor, problem)
+        return problem, _value_for(problem, args.value, command)[0]
+    family = ValueFamily.packaged(problem)
+    return family.problem(args.wind, factor), family.policy(args.wind, factor)
+
+
 def _problem(vehicle: str, touchdown: str):
     from .dp import Problem
     from .model import ModelParams
@@ -568,9 +598,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planner import check_initial_state, plan
     from .planning.repair import RolloutRepair
 
-    problem = _problem(args.vehicle, args.touchdown)
+    problem, policy = _planning_problem_and_policy(args, "plan")
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)
-    policy, _ = _value_for(problem, args.value, "plan")
     result = plan(x0, problem, policy, repair_with=None if args.no_repair else RolloutRepair())
     writes = []
     if args.csv:
@@ -635,6 +664,7 @@ def _add_plan(sub) -> None:
     p.add_argument("--value", help=VALUE_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     _add_touchdown(p)
+    _add_air(p)
     p.add_argument("--csv", type=_CSV, help="write the trajectory as CSV (.csv, units in the header)")
     p.add_argument("--plot", type=_FIGURE, help="write the paper's Fig. 4 panels for this trajectory (.png, .pdf, "
                    ".svg)")  # fmt: skip
@@ -1023,7 +1053,10 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     limits = _limits_for(args.rotor_floor)
     if args.feedback and (args.replan_rate is not None or args.planner != "ftdp"):
         raise UserError("--feedback flies the value function itself (--planner ftdp, no --replan-rate)")
+    if args.wind_aware and args.planner != "ftdp":
+        raise UserError("--wind-aware tells the value function's planner the wind (--planner ftdp)")
     tag = "-feedback" if args.feedback else ("" if args.replan_rate is None else "-replan")
+    tag += "-wind" if args.wind_aware else ""
     out = args.out or f"sweep-{config.digest[:12]}{tag}.nc"
     if args.out is None:  # the default name, in the current folder: checked as a given one
         try:
@@ -1037,7 +1070,15 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     gains = _gains_for(args.gains)  # before any slow work
     problem = _problem(args.vehicle, args.touchdown)
     if args.planner == "ftdp":
-        planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value, "sweep")[0])
+        if args.wind_aware:
+            if args.value is not None:
+                raise UserError("--wind-aware plans with the packaged value-function family: no --value")
+            from .io import ValueFamily
+
+            family = ValueFamily.packaged(problem)
+            planner = mc.FTDPPlanner(problem=problem, value=family.policy(), family=family)
+        else:
+            planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value, "sweep")[0])
     else:
         planner = mc.ScheduledPlanner()
     landability = mc.LandabilityCheck(problem=problem, rotor_floor=limits.rotor) if args.landability else None
@@ -1093,6 +1134,9 @@ def _add_sweep(sub) -> None:
     p.add_argument("--feedback", action="store_true",
                    help="fly the value function's greedy policy as feedback instead of tracking a plan (see autorot "
                         "track --feedback)")  # fmt: skip
+    p.add_argument("--wind-aware", action="store_true",
+                   help="tell the planner each run's steady along-track wind: plan with the packaged value-function "
+                        "family's blend at it (members at -5, 0 and 5 m/s; a run outside them is a plan error)")
     p.add_argument("--landability", action="store_true",
                    help="also check each run for a safe landing from the state the planner is handed: the direct "
                         "method on the 3-DOF model with the run's mass and along-track steady wind, certified by "

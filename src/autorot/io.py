@@ -8,6 +8,8 @@ one line naming the file. Every write goes to a temporary file in the same folde
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import os
 import zipfile
@@ -35,8 +37,10 @@ __all__ = [
     "GRID_KINDS",
     "VALUE_FORMAT",
     "SolveSpec",
+    "ValueFamily",
     "ValueFile",
     "ValueFileError",
+    "family_member_problem",
     "default_cache_dir",
     "default_value",
     "load_value",
@@ -372,6 +376,109 @@ def load_value(path: str | os.PathLike, problem: Problem | None = None) -> Value
 
 
 PACKAGED_VALUE = Path(__file__).parent / "data" / "value-s58.npz"
+
+
+# ------------------------------------------------------------------------------------------------ families
+#: The packaged value functions of the default problem at other steady along-track winds (m/s, tailwind
+#: positive) and gross masses (fraction of the vehicle's): with the packaged file they are the members of
+#: :meth:`ValueFamily.packaged` (benchmarks/studies/wind_family.py solves them, EXACT_SPEC each).
+FAMILY_WINDS = (-5.0, 0.0, 5.0)
+FAMILY_MASS_FACTORS = (1.0,)
+
+
+def family_member_path(wind_x: float, mass_factor: float = 1.0) -> Path:
+    """Where the packaged family member of ``(wind_x, mass_factor)`` lives (the packaged file at (0, 1))."""
+    if wind_x == 0.0 and mass_factor == 1.0:
+        return PACKAGED_VALUE
+    mass = "" if mass_factor == 1.0 else f"-mass{mass_factor:.2f}"
+    wind = "" if wind_x == 0.0 else f"-wind{wind_x:+g}"
+    return PACKAGED_VALUE.with_name(f"value-s58{wind}{mass}.npz")
+
+
+def family_member_problem(wind_x: float = 0.0, mass_factor: float = 1.0, problem: Problem | None = None) -> Problem:
+    """``problem`` (default ``Problem()``) with the model's steady along-track wind ``wind_x`` (m/s) and its
+    vehicle's gross mass scaled by ``mass_factor``: the problem of one member of a :class:`ValueFamily`."""
+    base = Problem() if problem is None else problem
+    if isinstance(mass_factor, bool) or not (isinstance(mass_factor, int | float) and 0.5 <= mass_factor <= 1.5):
+        raise ValueError(f"mass factor = {mass_factor!r}: must be a number in [0.5, 1.5] (gross mass / the "
+                         "vehicle's)")  # fmt: skip
+    vehicle = base.model.vehicle
+    if mass_factor != 1.0:
+        vehicle = dataclasses.replace(vehicle, mass=vehicle.mass * float(mass_factor))
+    return dataclasses.replace(base, model=dataclasses.replace(base.model, vehicle=vehicle, wind_x=wind_x))
+
+
+@dataclass(frozen=True)
+class ValueFamily:
+    """Value functions of one problem at a grid of steady along-track winds and gross masses, read at any wind
+    and mass between them: the members' stored trains (same grid, same transform) are blended multilinearly in
+    (wind, mass) and read through the transform, and the greedy policy is that of the problem with that wind
+    and mass (its dynamics, its touchdown limits, which stay ground-relative).
+
+    ``members[(wind_x, mass_factor)]`` for every pair of ``winds`` x ``mass_factors`` (each sorted); a wind or
+    mass outside them is refused (one line), never extrapolated.
+    """
+
+    base: Problem
+    winds: tuple[float, ...]
+    mass_factors: tuple[float, ...]
+    members: dict[tuple[float, float], ValueFile]
+
+    @classmethod
+    def load(cls, paths: dict[tuple[float, float], str | os.PathLike], base: Problem | None = None) -> ValueFamily:
+        """Read the members (each checked against its problem's digest) from ``{(wind_x, mass_factor): path}``."""
+        base = Problem() if base is None else base
+        members = {(float(w), float(m)): load_value(path, family_member_problem(w, m, base))
+                   for (w, m), path in paths.items()}  # fmt: skip
+        winds = tuple(sorted({w for w, _ in members}))
+        masses = tuple(sorted({m for _, m in members}))
+        missing = [(w, m) for w in winds for m in masses if (w, m) not in members]
+        if missing:
+            raise ValueFileError(f"value family: no member at (wind, mass factor) {missing[0]}; a family needs "
+                                 "every pair of its winds and masses")  # fmt: skip
+        first = next(iter(members.values()))
+        for key, vf in members.items():
+            if vf.value.grid != first.value.grid or vf.spec.value_transform() != first.spec.value_transform():
+                raise ValueFileError(f"value family: the member at {key} has another grid or transform")
+        return cls(base=base, winds=winds, mass_factors=masses, members=members)
+
+    @classmethod
+    def packaged(cls, base: Problem | None = None) -> ValueFamily:
+        """The family shipped with the package: :data:`FAMILY_WINDS` x :data:`FAMILY_MASS_FACTORS` of the default
+        problem (a ``base`` problem of another vehicle or cost is refused: its members were not solved)."""
+        return cls.load({(w, m): family_member_path(w, m) for w in FAMILY_WINDS for m in FAMILY_MASS_FACTORS}, base)
+
+    def _weights(self, name: str, value: float, nodes: tuple[float, ...], unit: str) -> list[tuple[float, float]]:
+        if isinstance(value, bool) or not (isinstance(value, int | float) and nodes[0] <= value <= nodes[-1]):
+            raise ValueError(f"{name} = {value!r}{unit}: the value functions cover [{nodes[0]:g}, {nodes[-1]:g}]"
+                             f"{unit} (members at {', '.join(f'{n:g}' for n in nodes)})")  # fmt: skip
+        if len(nodes) == 1:
+            return [(nodes[0], 1.0)]
+        k = min(int(np.searchsorted(nodes, value, side="right")) - 1, len(nodes) - 2)
+        t = (float(value) - nodes[k]) / (nodes[k + 1] - nodes[k])
+        return [(nodes[k], 1.0 - t), (nodes[k + 1], t)]
+
+    def problem(self, wind_x: float = 0.0, mass_factor: float = 1.0) -> Problem:
+        """The problem at ``wind_x`` (m/s) and ``mass_factor``, checked against what the family covers."""
+        self._weights("wind_x", wind_x, self.winds, " m/s")
+        self._weights("mass factor", mass_factor, self.mass_factors, "")
+        return family_member_problem(wind_x, mass_factor, self.base)
+
+    def values(self, wind_x: float = 0.0, mass_factor: float = 1.0) -> TransformedValue:
+        """The blended value function at ``(wind_x, mass_factor)``: a member's own at its node."""
+        terms = [(self.members[(w, m)].value, a * b)
+                 for w, a in self._weights("wind_x", wind_x, self.winds, " m/s")
+                 for m, b in self._weights("mass factor", mass_factor, self.mass_factors, "") if a * b > 0.0]
+        train = terms[0][0] if len(terms) == 1 else functools.reduce(
+            lambda acc, tw: acc + tw[0] * tw[1], terms[1:], terms[0][0] * terms[0][1])  # fmt: skip
+        spec = next(iter(self.members.values())).spec
+        return TransformedValue(train, spec.value_transform())
+
+    def policy(self, wind_x: float = 0.0, mass_factor: float = 1.0) -> ValuePolicy:
+        """The greedy policy at ``(wind_x, mass_factor)``: the blended value, the problem's dynamics there."""
+        spec = next(iter(self.members.values())).spec
+        return ValuePolicy(self.problem(wind_x, mass_factor), self.values(wind_x, mass_factor),
+                           scheme=spec.semi_lagrangian())  # fmt: skip
 
 
 def default_value(

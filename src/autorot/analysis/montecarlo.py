@@ -375,14 +375,42 @@ class Planner(Protocol):
     def __call__(self, x: np.ndarray) -> Trajectory: ...
 
 
+class ValueFamilyLike(Protocol):
+    """What :class:`FTDPPlanner` reads of a value family (:class:`autorot.io.ValueFamily`, one layer up)."""
+
+    winds: tuple[float, ...]
+    mass_factors: tuple[float, ...]
+    members: dict
+
+    def problem(self, wind_x: float = 0.0, mass_factor: float = 1.0) -> Problem: ...
+
+    def policy(self, wind_x: float = 0.0, mass_factor: float = 1.0) -> ValuePolicy: ...
+
+
 @dataclass(frozen=True, kw_only=True)
 class FTDPPlanner:
     """The FT-DP plan (:func:`autorot.planning.planner.plan`) from ``value`` on ``problem``, with the
-    planner's rollout repair of a greedy plan that does not land (``repair``; None: the greedy plan alone)."""
+    planner's rollout repair of a greedy plan that does not land (``repair``; None: the greedy plan alone).
+
+    With a ``family`` (:class:`autorot.io.ValueFamily`) each run is planned with the family's value and problem
+    at the run's steady along-track wind (``wind.steady[0]``, the flight is northwards) and, when the family
+    holds more than one mass, its mass (:meth:`for_run`): what the planner is told of the air and the load (the
+    gust it is not). A run outside the family's winds or masses is a plan error naming them.
+    """
 
     problem: Problem
     value: FunctionTrain | ValuePolicy
     repair: RolloutRepair | None = RolloutRepair()  # noqa: RUF009 (frozen)
+    family: ValueFamilyLike | None = None
+
+    def for_run(self, run: RunConfig) -> FTDPPlanner:
+        """This planner for ``run``: itself, or with a family the family's at the run's wind (and mass)."""
+        if self.family is None:
+            return self
+        wind = float(run.wind.steady[0])
+        mass = float(run.mass_factor) if len(self.family.mass_factors) > 1 else self.family.mass_factors[0]
+        return replace(self, problem=self.family.problem(wind, mass), value=self.family.policy(wind, mass),
+                       family=None)  # fmt: skip
 
     def __call__(self, x: np.ndarray) -> Trajectory:
         from ..planning.planner import plan
@@ -402,14 +430,20 @@ class FTDPPlanner:
     def describe(self) -> dict[str, Any]:
         h = hashlib.sha256()
         v = self.value.value if isinstance(self.value, ValuePolicy) else self.value
-        train = getattr(v, "train", v)  # a TransformedValue holds its train
-        for a in train.to_arrays().values():
-            h.update(np.ascontiguousarray(a).tobytes())
+        trains = [getattr(v, "train", v)]  # a TransformedValue holds its train
+        if self.family is not None:
+            trains = [self.family.members[k].value for k in sorted(self.family.members)]
+        for train in trains:
+            for a in train.to_arrays().values():
+                h.update(np.ascontiguousarray(a).tobytes())
+        family = None if self.family is None else {"winds_mps": list(self.family.winds),
+                                                   "mass_factors": list(self.family.mass_factors)}  # fmt: skip
         return {
             "planner": "ftdp",
             "problem_digest": self.problem.digest,
             "value_sha256": h.hexdigest(),
             "repair": None if self.repair is None else asdict(self.repair),
+            **({} if family is None else {"value_family": json.dumps(family)}),
         }
 
 
@@ -485,6 +519,16 @@ class ClosedLoopFlight:
                 **(d() if callable(d) else {"planner": repr(self.planner)})}  # fmt: skip
 
     def __call__(self, run: RunConfig) -> RunOutcome:
+        if isinstance(self.planner, FTDPPlanner) and self.planner.family is not None:
+            try:
+                flight = replace(self, planner=self.planner.for_run(run))
+            except ValueError as exc:  # the run's wind or mass is outside the family
+                return RunOutcome(index=run.index, landed_safely=False, cause="plan_error",
+                                  message=str(exc).split("\n")[0], wall_time=0.0)  # fmt: skip
+            return flight._fly(run)
+        return self._fly(run)
+
+    def _fly(self, run: RunConfig) -> RunOutcome:
         from ..model.trim import TrimError
 
         t_start = time.perf_counter()
