@@ -18,6 +18,7 @@ Solvers never print; progress goes to an optional callback. One result type, :cl
 from __future__ import annotations
 
 import enum
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ from .bellman import ControlSearch, apply_policy, bellman, policy_for
 from .mca import DEFAULT_MAX_DT
 from .problem import ControlProblem
 from .semilag import SemiLagrangian, sl_bellman, sl_fixed_policy
+from .softmin import sl_mellow_bellman
 from .transform import TransformedValue, ValueTransform
 
 __all__ = ["FTIteration", "FTResult", "FTSettings", "FTStatus", "PolicyCache", "solve_ft", "solve_multilevel"]
@@ -45,6 +47,9 @@ class FTStatus(enum.Enum):
     MAX_ITERATIONS = "stopped at max_iterations: raise it, or loosen tol"
     NOT_FINITE = "the value function became non-finite: check the problem's costs and box"
     INTERRUPTED = "interrupted: the last complete iteration is kept (resume from it)"
+
+
+_BASE_MEMBERS = ("grid", "evaluate", "evaluate_indices", "to_train")  # FTSettings.base's (ftresidual.TableBase)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,6 +107,22 @@ class FTSettings:
         (benchmarks/ft_bias.py): with value iteration 5.2 % from the oracle instead of 12.7 %, and that ratio
         0.71 instead of 0.26. With policy iteration it overshoots (ratio 1.445): a policy chosen on A and
         evaluated for several sweeps on B is not B's greedy policy, so it is priced high.
+    base : TableBase or None
+        The residual route: a fixed stored function on the solve's grid, the exact solution of a coarse grid
+        read by interpolation (:class:`autorot.dp.ftresidual.TableBase`, from
+        :func:`~autorot.dp.ftresidual.coarse_base`; any object with its ``grid``, ``evaluate``,
+        ``evaluate_indices`` and ``to_train``); the iteration's train then holds
+        only the correction ``R`` to it, the value being ``base + R`` (through ``transform``). The cross
+        approximates ``transform(T v) - base`` (or its update), and the rank cap and the rounding act on ``R``
+        alone, so their errors are relative to the correction, not to the value. The result's ``value`` is the
+        sum (ranks of the base plus ``r_max``). Not with the double estimator.
+    softmin : tuple of float
+        Temperatures (cost units) of the mellowmax Bellman operator (:mod:`autorot.dp.softmin`;
+        semi-Lagrangian only), one per Bellman sweep in turn, the last kept for the rest; ``()`` is the hard
+        minimum. The mellowmax of the candidates' objectives does not select the single candidate whose value
+        is most in error downwards; it exceeds the minimum by at most ``lambda log K`` and tends to it as the
+        temperatures fall (anneal them, e.g. ``(30, 10, 3, 1, 0)``). Fixed-policy sweeps evaluate the greedy
+        (hard) policy.
     """
 
     r_max: int = 15
@@ -117,8 +138,21 @@ class FTSettings:
     holdout: int = 512
     cross_rank: int | None = None
     estimator: str = "single"
+    base: object | None = None
+    softmin: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.base is not None and not all(hasattr(self.base, a) for a in _BASE_MEMBERS):
+            raise TypeError(f"base = {type(self.base).__name__}: expected None or a TableBase (members "
+                            f"{', '.join(_BASE_MEMBERS)})")  # fmt: skip
+        if self.base is not None and self.estimator == "double":
+            raise ValueError("base (the residual route) does not combine with estimator = 'double'")
+        temps = self.softmin
+        if not isinstance(temps, tuple) or not all(isinstance(t, int | float) and math.isfinite(t) and t >= 0
+                                                   for t in temps):  # fmt: skip
+            raise ValueError(f"softmin = {temps!r}: expected a tuple of finite temperatures >= 0 (cost units)")
+        if any(t > 0 for t in temps) and self.scheme is None:
+            raise ValueError("softmin needs the semi-Lagrangian scheme (scheme=SemiLagrangian(...))")
         if self.estimator not in ("single", "double"):
             raise ValueError(f"estimator = {self.estimator!r}: expected 'single' or 'double'")
         if self.estimator == "double" and self.scheme is None:
@@ -226,17 +260,23 @@ class _Counters:
     drifts: int = 0
 
 
-def _bellman_box(problem, grid, values, settings, cache, counters, judge=None) -> Callable[[IntArray], FloatArray]:
+def _bellman_box(problem, grid, values, settings, cache, counters, judge=None,
+                 temperature: float = 0.0) -> Callable[[IntArray], FloatArray]:  # fmt: skip
     """T v at the requested nodes; with ``judge`` (double estimator) the controls are chosen on ``values`` and
-    their value read on ``judge``."""
+    their value read on ``judge``; with ``temperature`` > 0 the mellowmax of the candidates (soft Bellman)."""
 
     def fn(indices: IntArray) -> FloatArray:
         idx = np.asarray(indices, dtype=np.int64)
         incumbent = cache.lookup(idx) if cache is not None else None
         if settings.scheme is not None:
             points = grid.points(idx)
-            v, u, drifts = sl_bellman(problem, points, values.evaluate, scheme=settings.scheme,
-                                      search=settings.search, incumbent=incumbent)  # fmt: skip
+            if temperature > 0:
+                v, u, drifts = sl_mellow_bellman(problem, points, values.evaluate, temperature=temperature,
+                                                 scheme=settings.scheme, search=settings.search,
+                                                 incumbent=incumbent)  # fmt: skip
+            else:
+                v, u, drifts = sl_bellman(problem, points, values.evaluate, scheme=settings.scheme,
+                                          search=settings.search, incumbent=incumbent)  # fmt: skip
             if judge is not None:
                 v = sl_fixed_policy(problem, points, u, judge.evaluate, scheme=settings.scheme)
                 drifts += len(idx) * settings.scheme.drift_evaluations()
@@ -284,6 +324,35 @@ def _policy_box(problem, grid, values, settings, cache, counters, judge=None) ->
     return fn
 
 
+@dataclass(frozen=True)
+class _Stored:
+    """The stored function of an iterate, ``base + train`` (the residual route) or the train alone, and the value
+    function it stands for (read through ``transform``: ``evaluate`` and ``evaluate_indices`` give v)."""
+
+    train: FunctionTrain
+    base: object | None  # FTSettings.base
+    transform: ValueTransform
+
+    @property
+    def grid(self) -> Grid:
+        return self.train.grid
+
+    def stored_at(self, indices: IntArray) -> FloatArray:
+        w = self.train.evaluate_indices(indices)
+        return w if self.base is None else w + self.base.evaluate_indices(indices)
+
+    def evaluate_indices(self, indices: IntArray) -> FloatArray:
+        return self.transform.inverse(self.stored_at(indices))
+
+    def evaluate(self, points: FloatArray) -> FloatArray:
+        w = self.train.evaluate(points)
+        return self.transform.inverse(w if self.base is None else w + self.base.evaluate(points))
+
+    def total(self) -> FunctionTrain:
+        """The stored function as one train (the base's ranks plus the train's)."""
+        return self.train if self.base is None else self.base.to_train() + self.train
+
+
 @dataclass
 class _Estimate:
     """One train of the iteration with its cross pivots and policy cache (two of them: the double estimator)."""
@@ -304,14 +373,17 @@ class _Holdout:
         self.nodes = np.stack([rng.integers(0, s, size=n) for s in grid.shape], axis=1).astype(np.int64)
         self.cache = PolicyCache(grid, n_controls) if n_controls is not None else None  # as the solve's
 
-    def misfit(self, kind: str, current: TransformedValue, new: FunctionTrain) -> float:
+    def misfit(self, kind: str, current: _Stored, new: _Stored, temperature: float = 0.0) -> float:
         if len(self.nodes) == 0:
             return float("nan")
-        box = _policy_box if kind == "policy" else _bellman_box
-        raw = box(self.problem, self.grid, current, self.settings, self.cache, _Counters())(self.nodes)
+        if kind == "policy":
+            raw = _policy_box(self.problem, self.grid, current, self.settings, self.cache, _Counters())(self.nodes)
+        else:
+            raw = _bellman_box(self.problem, self.grid, current, self.settings, self.cache, _Counters(),
+                               temperature=temperature)(self.nodes)  # fmt: skip
         target = self.settings.transform.forward(raw)
         den = float(np.linalg.norm(target))
-        return float(np.linalg.norm(new.evaluate_indices(self.nodes) - target)) / den if den > 0 else float("nan")
+        return float(np.linalg.norm(new.stored_at(self.nodes) - target)) / den if den > 0 else float("nan")
 
 
 def _initial_value(problem: ControlProblem, grid: Grid, settings: FTSettings) -> CrossResult:
@@ -321,16 +393,23 @@ def _initial_value(problem: ControlProblem, grid: Grid, settings: FTSettings) ->
                  rng=settings.seed)  # fmt: skip
 
 
-def _sweep(problem, grid, settings, kind, est, judge, counters, k) -> tuple[FunctionTrain, CrossPivots]:
-    """One DP sweep of one estimate: the operator's image (or its update) by cross, rounded to r_max."""
-    current = TransformedValue(est.train, settings.transform)
-    raw = (_policy_box if kind == "policy" else _bellman_box)(problem, grid, current, settings, est.cache, counters,
-                                                                judge)  # fmt: skip
-    v = est.train
+def _sweep(problem, grid, settings, kind, est, judge, counters, k,
+           temperature: float = 0.0) -> tuple[FunctionTrain, CrossPivots]:  # fmt: skip
+    """One DP sweep of one estimate: the operator's image (or its update) by cross, rounded to r_max. With a
+    base (the residual route) the train is the correction: the cross approximates ``T v - base`` (or the
+    update ``T v - v``, the same for both routes)."""
+    current = _Stored(est.train, settings.base, settings.transform)
+    if kind == "policy":
+        raw = _policy_box(problem, grid, current, settings, est.cache, counters, judge)
+    else:
+        raw = _bellman_box(problem, grid, current, settings, est.cache, counters, judge, temperature)
+    v, base = est.train, settings.base
 
     def box(idx: IntArray) -> FloatArray:
         w = settings.transform.forward(raw(idx))
-        return w - v.evaluate_indices(idx) if settings.incremental else w
+        if settings.incremental:
+            return w - current.stored_at(idx)
+        return w if base is None else w - base.evaluate_indices(idx)
 
     res = cross(box, grid, r_max=settings.cross_rank or settings.r_max, tol=settings.cross_tol,
                 max_sweeps=settings.cross_sweeps, start=est.pivots, rng=est.seed + k)  # fmt: skip
@@ -377,33 +456,45 @@ def solve_ft(
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise ValueError(f"max_iterations = {max_iterations}: must be an integer >= 1")
     t_start = time.perf_counter()
-    v = initial if initial is not None else _initial_value(problem, grid, settings).train
+    base = settings.base
+    if base is not None and base.grid != grid:
+        raise ValueError("FTSettings.base is on another grid than the solve's: prolong it to this grid first")
+    if base is None:
+        v = initial if initial is not None else _initial_value(problem, grid, settings).train
+    else:  # the residual route: the train is the correction to the base, from zero (the base itself) or initial
+        v = FunctionTrain.constant(grid, 0.0) if initial is None else (initial - base).round(settings.cross_tol,
+                                                                                              settings.r_max)
     m = np.asarray(problem.control_lower).size
     caching = method == "policy_iteration"
-    # the double estimator's second train starts as the first, from cold random pivots: its cross errors differ
-    estimates = [_Estimate(v, v, PolicyCache(grid, m) if caching else None, settings.seed)]
+    # the double estimator's second train starts as the first, from cold random pivots: its cross errors differ;
+    # a correction starting at zero gives no pivots, so the residual route's first cross starts cold
+    estimates = [_Estimate(v, v if base is None else None, PolicyCache(grid, m) if caching else None, settings.seed)]
     if settings.estimator == "double":
         estimates.append(_Estimate(v, None, PolicyCache(grid, m) if caching else None, settings.seed + 1_000_003))
     history: list[FTIteration] = []
     status = FTStatus.MAX_ITERATIONS
     policy_left = 0
+    bellman_done = 0
     holdout = _Holdout(problem, grid, settings, m if caching else None)
     try:
         for k in range(max_iterations):
             t0 = time.perf_counter()
             counters = _Counters()
             kind = "policy" if policy_left > 0 else "bellman"
-            current = TransformedValue(v, settings.transform)
+            temps = settings.softmin
+            temperature = float(temps[min(bellman_done, len(temps) - 1)]) if temps and kind == "bellman" else 0.0
+            current = _Stored(v, base, settings.transform)
             judges = [TransformedValue(e.train, settings.transform) for e in reversed(estimates)]
             for est, judge in zip(estimates, judges, strict=True):
                 est.train, est.pivots = _sweep(problem, grid, settings, kind, est, judge if len(estimates) > 1
-                                               else None, counters, k)  # fmt: skip
+                                               else None, counters, k, temperature)  # fmt: skip
             new = estimates[0].train
             if len(estimates) > 1:
                 new = ((estimates[0].train + estimates[1].train) * 0.5).round(settings.cross_tol, settings.r_max)
-            misfit = holdout.misfit(kind, current, new)
+            new_stored = _Stored(new, base, settings.transform)
+            misfit = holdout.misfit(kind, current, new_stored, temperature)
             rms = 1.0 / np.sqrt(float(grid.size))
-            norm = new.norm() * rms
+            norm = new_stored.total().norm() * rms
             diff = (new - v).norm() * rms
             rec = FTIteration(iteration=first_iteration + k, level=level, kind=kind, abs_residual=diff,
                               rel_residual=diff / norm if norm > 0 else float("inf"), value_norm=norm,
@@ -412,19 +503,21 @@ def solve_ft(
                               holdout_residual=misfit)  # fmt: skip
             history.append(rec)
             v = new
+            bellman_done += kind == "bellman"
             if callback is not None:
-                callback(rec, v)
+                callback(rec, new_stored.total())
             if not np.isfinite(norm):
                 status = FTStatus.NOT_FINITE
                 break
-            if kind == "bellman" and rec.rel_residual <= tol:
+            if kind == "bellman" and rec.rel_residual <= tol and temperature == 0.0:
                 status = FTStatus.CONVERGED
                 break
             policy_left = settings.policy_sweeps if (caching and kind == "bellman") else policy_left - 1
     except KeyboardInterrupt:
         status = FTStatus.INTERRUPTED
-    return FTResult(status=status, value=v, history=tuple(history), problem_digest=getattr(problem, "digest", None),
-                    wall_time_s=time.perf_counter() - t_start)  # fmt: skip
+    value = _Stored(v, base, settings.transform).total()
+    return FTResult(status=status, value=value, history=tuple(history),
+                    problem_digest=getattr(problem, "digest", None), wall_time_s=time.perf_counter() - t_start)  # fmt: skip
 
 
 def solve_multilevel(

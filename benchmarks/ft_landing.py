@@ -1,0 +1,227 @@
+"""FT-DP iterations on the landing grid against its exact solution, per method in one run.
+
+    python benchmarks/ft_landing.py [--n 13] [--methods plain,residual,residual-soft] [--rank 30]
+                                    [--iterations 30] [--states 200] [--out FILE]
+
+The oracle: at ``--n 13`` the packaged value (``src/autorot/data/value-s58.npz``, the exact solution of the
+573,300-node landing grid compressed to rank 120); at other ``--n`` the exact solve of that landing grid
+(:func:`autorot.dp.exact.solve_exact`, uncompressed). Methods (FT-DP with ``SolveSpec()``'s settings: log
+transform, incremental update, modified policy iteration with 4 fixed-policy sweeps, at rank ``--rank``):
+
+* ``plain``: FT-DP as shipped (the train holds the whole stored function);
+* ``residual``: the train holds the correction to a coarse exact base (:mod:`autorot.dp.ftresidual`: the exact
+  solve of a nested grid of at most 1/8 of the nodes, read by interpolation);
+* ``residual-soft``: the residual route with the mellowmax Bellman operator (:mod:`autorot.dp.softmin`) at the
+  annealed temperatures ``--softmin``;
+* ``soft``: the mellowmax operator without a base.
+
+Per method: relative L2 distance to the oracle (stored log transform and v, over every node), the TT-SVD
+distance of the oracle at the train's rank and at the rank of base + train, greedy plans (no repair) of the 8
+paper starts, the greedy envelope of ``--states`` seeded states (benchmarks/envelope.py's), sweeps, time, the
+process's peak memory; the same landings for the oracle. Writes benchmarks/results/ft_landing[-n{N}].json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import resource
+import sys
+import time
+from pathlib import Path
+
+for _var in ("OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from autorot.dp import Problem  # noqa: E402
+from autorot.dp.exact import full_ranks, solve_exact  # noqa: E402
+from autorot.dp.ftresidual import coarse_base, nested_grid  # noqa: E402
+from autorot.dp.ftsolve import FTIteration, solve_ft  # noqa: E402
+from autorot.dp.transform import TransformedValue  # noqa: E402
+from autorot.ft import FunctionTrain  # noqa: E402
+from autorot.io import EXACT_SPEC, PACKAGED_VALUE, SolveSpec, _landing_breakpoints, load_value  # noqa: E402
+from autorot.io import problem_grid, write_text_atomic  # noqa: E402
+from autorot.planning.cases import CASES, case_state  # noqa: E402
+from autorot.planning.planner import plan  # noqa: E402
+from autorot.planning.policy import ValuePolicy  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+from envelope import envelope_states  # noqa: E402  (the same seeded envelope)
+
+RESULTS = Path(__file__).parent / "results"
+METHODS = ("plain", "residual", "residual-soft", "soft")
+# coarse nested grids of at most 1/8 of the landing grid's nodes (every landing limit kept)
+COARSE_SHAPES = {13: (9, 7, 7, 6, 5, 5), 9: (6, 5, 4, 4, 5, 3)}
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def peak_rss_bytes() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def landing_keep(problem: Problem) -> dict[int, list[float]]:
+    """The landing grid's breakpoints in DP coordinates (what a nested coarse grid keeps)."""
+    scale = problem.normalize(np.ones(6))
+    return {k: [b * scale[k] for b in pts] for k, pts in _landing_breakpoints(problem).items()}
+
+
+def oracle_stored(problem: Problem, grid, n: int) -> tuple[np.ndarray, dict]:
+    """The exact stored function on the landing grid at ``n``: the packaged value at 13, else a solve."""
+    if n == 13:
+        vf = load_value(PACKAGED_VALUE, problem)
+        if vf.value.grid != grid:
+            raise SystemExit("the packaged value is not on the landing grid at N = 13")
+        return vf.value.to_full(), {"source": str(PACKAGED_VALUE.name), "ranks": list(vf.value.ranks)}
+    settings = dataclasses.replace(EXACT_SPEC.settings(), r_max=max(full_ranks(grid.shape)))
+    t0 = time.perf_counter()
+    res = solve_exact(problem, grid, settings=settings, tol=EXACT_SPEC.tol,
+                      max_iterations=EXACT_SPEC.iterations_per_level, policy_sweeps=EXACT_SPEC.policy_sweeps,
+                      cache_bytes=2**30)  # fmt: skip
+    return res.value.to_full(), {"source": "solve_exact", "status": res.status.name.lower(),
+                                 "time_s": time.perf_counter() - t0}  # fmt: skip
+
+
+def greedy_landings(problem: Problem, policy: ValuePolicy, states: np.ndarray, label: str) -> dict:
+    veh = problem.model.vehicle
+    starts = {}
+    for name in CASES:
+        r = plan(case_state(name, veh), problem, policy, repair_with=None)
+        starts[name] = {"safe": bool(r.landed_safely), "touchdown": r.to_dict()["touchdown"]}
+    safe = 0
+    for x0 in tqdm(states, desc=f"envelope {label}", unit="state", file=sys.stderr, disable=not len(states)):
+        safe += plan(x0, problem, policy, repair_with=None).landed_safely
+    return {"starts_greedy_safe": sum(s["safe"] for s in starts.values()), "starts": starts,
+            "envelope_greedy_safe_fraction": safe / len(states) if len(states) else None}  # fmt: skip
+
+
+def tt_svd_error(grid, a: np.ndarray, rank: int) -> float:
+    tt = FunctionTrain.from_full(grid, a, tol=1e-15, r_max=rank)
+    return float(np.linalg.norm(tt.to_full() - a) / np.linalg.norm(a))
+
+
+def run_method(method: str, args, problem, grid, spec, base_info, oracle, states) -> dict:
+    settings = spec.settings()
+    temps = tuple(float(t) for t in args.softmin.split(",")) if method.endswith("soft") else ()
+    settings = dataclasses.replace(settings, base=base_info["base"] if method.startswith("residual") else None,
+                                   softmin=temps)  # fmt: skip
+    bar = tqdm(total=args.iterations, desc=method, unit="sweep", file=sys.stderr)
+
+    def progress(rec: FTIteration, _v: object) -> None:
+        bar.update(1)
+        bar.set_postfix_str(f"{rec.kind} change {rec.rel_residual:.2e} holdout {rec.holdout_residual:.2e} "
+                            f"{rec.wall_time_s:.0f} s")  # fmt: skip
+
+    t0 = time.perf_counter()
+    res = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=args.iterations,
+                   settings=settings, callback=progress)  # fmt: skip
+    t_solve = time.perf_counter() - t0
+    bar.close()
+    if method.startswith("residual"):
+        t_solve_total = t_solve + base_info["time_s"]
+    else:
+        t_solve_total = t_solve
+    w = res.value.to_full()  # evaluation only: the solve never held an array of the grid's size
+    transform = settings.transform
+    v, v_or = transform.inverse(w), transform.inverse(oracle)
+    total_rank = max(res.value.ranks)
+    row = {
+        "method": method, "rank": args.rank, "softmin": list(temps), "status": res.status.name.lower(),
+        "sweeps": len(res.history), "bellman_sweeps": sum(h.kind == "bellman" for h in res.history),
+        "last_bellman_rel_change": [h.rel_residual for h in res.history if h.kind == "bellman"][-1],
+        "last_holdout_residual": res.history[-1].holdout_residual,
+        "rel_l2_stored": float(np.linalg.norm(w - oracle) / np.linalg.norm(oracle)),
+        "rel_l2_v": float(np.linalg.norm(v - v_or) / np.linalg.norm(v_or)),
+        "best_train_at_rank": tt_svd_error(grid, oracle, args.rank),
+        "value_ranks": list(res.value.ranks),
+        "best_train_at_total_rank": tt_svd_error(grid, oracle, total_rank),
+        "time_solve_s": t_solve, "time_with_base_s": t_solve_total,
+        "node_evaluations": sum(h.node_evaluations for h in res.history),
+        "peak_rss_bytes_so_far": peak_rss_bytes(),
+        "history": [{"kind": h.kind, "rel_change": h.rel_residual, "holdout": h.holdout_residual,
+                     "ranks": list(h.ranks), "s": h.wall_time_s, "nodes": h.node_evaluations}
+                    for h in res.history],
+    }  # fmt: skip
+    row["ratio_to_best_train"] = row["rel_l2_stored"] / row["best_train_at_rank"]
+    log(f"{method}: {res.status.name.lower()}, {row['sweeps']} sweeps in {t_solve:.0f} s; stored "
+        f"{row['rel_l2_stored']:.2e} from the oracle (best rank-{args.rank} train {row['best_train_at_rank']:.2e}, "
+        f"x{row['ratio_to_best_train']:.1f}), v {row['rel_l2_v']:.2e}")  # fmt: skip
+    if args.save_values:
+        np.save(Path(args.save_values) / f"ft_landing-{method}-n{args.n}.npy", w)
+    policy = ValuePolicy(problem, TransformedValue(res.value, transform), scheme=settings.scheme)
+    row |= greedy_landings(problem, policy, states, method)
+    log(f"{method}: greedy starts {row['starts_greedy_safe']} of 8, envelope {row['envelope_greedy_safe_fraction']}")
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=13, choices=sorted(COARSE_SHAPES), help="landing grid's heights")
+    ap.add_argument("--methods", default="plain,residual,residual-soft", help=f"comma list of {', '.join(METHODS)}")
+    ap.add_argument("--rank", type=int, default=30, help="rank cap of the FT train")
+    ap.add_argument("--iterations", type=int, default=30, help="FT sweeps, Bellman + fixed-policy")
+    ap.add_argument("--policy-sweeps", type=int, default=4, help="fixed-policy sweeps per Bellman sweep")
+    ap.add_argument("--softmin", default="30,10,3,1,0", help="mellowmax temperatures per Bellman sweep (cost)")
+    ap.add_argument("--states", type=int, default=200, help="envelope states (0: the 8 starts only)")
+    ap.add_argument("--save-values", help="folder for each method's stored nodal array (.npy)")
+    ap.add_argument("--out", help="results JSON (default benchmarks/results/ft_landing[-n{N}].json)")
+    args = ap.parse_args()
+    methods = [m for m in args.methods.split(",") if m]
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        ap.error(f"--methods {args.methods}: expected a comma list of {', '.join(METHODS)}")
+    if args.rank < 1 or args.iterations < 1 or args.policy_sweeps < 0 or args.states < 0:
+        ap.error("--rank and --iterations must be >= 1, --policy-sweeps and --states >= 0")
+    problem = Problem()
+    spec = dataclasses.replace(SolveSpec(grid="landing", levels=(args.n,)), r_max=args.rank,
+                               policy_sweeps=args.policy_sweeps)  # fmt: skip
+    grid = spec.level_grid(problem, args.n)
+    log(f"landing grid N = {args.n}: {grid.shape}, {grid.size} nodes")
+    oracle, oracle_meta = oracle_stored(problem, grid, args.n)
+    states = envelope_states(args.states, 0, problem.model.vehicle.rotor_speed_nominal)
+    out: dict = {"meta": {"command": " ".join(sys.argv), "n": args.n, "shape": list(grid.shape),
+                          "nodes": grid.size, "oracle": oracle_meta, "problem": problem.digest,
+                          "machine": platform.machine(), "cpus": os.cpu_count()}}  # fmt: skip
+    base_info: dict = {}
+    if any(m.startswith("residual") for m in methods):
+        coarse = nested_grid(grid, COARSE_SHAPES[args.n], landing_keep(problem))
+        cb = coarse_base(problem, grid, coarse, settings=spec.settings())
+        wb = cb.base.to_train().to_full()
+        base_info = {"base": cb.base, "time_s": cb.wall_time_s}
+        out["base"] = {"coarse_shape": list(coarse.shape), "coarse_nodes": coarse.size,
+                       "share_of_nodes": coarse.size / grid.size, "time_s": cb.wall_time_s,
+                       "status": cb.coarse.status.name.lower(),
+                       "rel_l2_stored": float(np.linalg.norm(wb - oracle) / np.linalg.norm(oracle))}  # fmt: skip
+        log(f"coarse base {coarse.shape} ({coarse.size} nodes, 1/{grid.size / coarse.size:.1f}): "
+            f"{cb.wall_time_s:.0f} s, {out['base']['rel_l2_stored']:.2e} from the oracle")  # fmt: skip
+    vt = spec.value_transform()
+    oracle_policy = ValuePolicy(problem, TransformedValue(FunctionTrain.from_full(grid, oracle), vt),
+                                scheme=spec.semi_lagrangian())  # fmt: skip
+    out["oracle_landings"] = greedy_landings(problem, oracle_policy, states, "oracle")
+    log(f"oracle: greedy starts {out['oracle_landings']['starts_greedy_safe']} of 8, envelope "
+        f"{out['oracle_landings']['envelope_greedy_safe_fraction']}")  # fmt: skip
+    out["methods"] = {m: run_method(m, args, problem, grid, spec, base_info, oracle, states) for m in methods}
+    print(f"{'method':14s} {'stored':>9s} {'best@r':>9s} {'ratio':>6s} {'v':>9s} {'starts':>6s} {'env':>6s} "
+          f"{'sweeps':>6s} {'time s':>7s}")  # fmt: skip
+    o = out["oracle_landings"]
+    print(f"{'oracle':14s} {'':>9s} {'':>9s} {'':>6s} {'':>9s} {o['starts_greedy_safe']:6d} "
+          f"{o['envelope_greedy_safe_fraction'] or 0:6.3f}")  # fmt: skip
+    for m, r in out["methods"].items():
+        print(f"{m:14s} {r['rel_l2_stored']:9.2e} {r['best_train_at_rank']:9.2e} {r['ratio_to_best_train']:6.1f} "
+              f"{r['rel_l2_v']:9.2e} {r['starts_greedy_safe']:6d} {r['envelope_greedy_safe_fraction'] or 0:6.3f} "
+              f"{r['sweeps']:6d} {r['time_with_base_s']:7.0f}")  # fmt: skip
+    path = Path(args.out) if args.out else RESULTS / ("ft_landing.json" if args.n == 13 else f"ft_landing-n{args.n}.json")
+    write_text_atomic(path, json.dumps(out, indent=1) + "\n")
+    log(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
