@@ -462,8 +462,8 @@ def solve_ft(
     if base is None:
         v = initial if initial is not None else _initial_value(problem, grid, settings).train
     else:  # the residual route: the train is the correction to the base, from zero (the base itself) or initial
-        v = FunctionTrain.constant(grid, 0.0) if initial is None else (initial - base).round(settings.cross_tol,
-                                                                                              settings.r_max)
+        v = (FunctionTrain.constant(grid, 0.0) if initial is None
+             else (initial - base.to_train()).round(settings.cross_tol, settings.r_max))  # fmt: skip
     m = np.asarray(problem.control_lower).size
     caching = method == "policy_iteration"
     # the double estimator's second train starts as the first, from cold random pivots: its cross errors differ;
