@@ -13,12 +13,18 @@ transform, incremental update, modified policy iteration with 4 fixed-policy swe
   solve of a nested grid of at most 1/8 of the nodes, read by interpolation);
 * ``residual-soft``: the residual route with the mellowmax Bellman operator (:mod:`autorot.dp.softmin`) at the
   annealed temperatures ``--softmin``;
-* ``soft``: the mellowmax operator without a base.
+* ``soft``: the mellowmax operator without a base;
+* ``plain-from-oracle`` (a diagnostic, not a solver: it starts from the oracle's array): plain FT-DP started at
+  the oracle's rank-``--rank`` TT-SVD, the best start its rank allows; its history shows how far the iteration
+  walks from there.
 
-Per method: relative L2 distance to the oracle (stored log transform and v, over every node), the TT-SVD
+Per method: each sweep's distance to the oracle at 20,000 fixed random nodes (in the history), the relative L2
+distance to the oracle (stored log transform and v, over every node), the TT-SVD
 distance of the oracle at the train's rank and at the rank of base + train, greedy plans (no repair) of the 8
 paper starts, the greedy envelope of ``--states`` seeded states (benchmarks/envelope.py's), sweeps, time, the
-process's peak memory; the same landings for the oracle. Writes benchmarks/results/ft_landing[-n{N}].json.
+process's peak memory; the same landings for the oracle; with a residual method (or ``--base-only``) the base's
+distance and the TT-SVD errors of the exact value and of the exact correction ``oracle - base`` at ranks 10-40.
+Writes benchmarks/results/ft_landing[-n{N}].json (``--base-only``: ft_landing-base[-n{N}].json).
 """
 
 from __future__ import annotations
@@ -45,8 +51,7 @@ from autorot.dp.ftresidual import coarse_base, nested_grid  # noqa: E402
 from autorot.dp.ftsolve import FTIteration, solve_ft  # noqa: E402
 from autorot.dp.transform import TransformedValue  # noqa: E402
 from autorot.ft import FunctionTrain  # noqa: E402
-from autorot.io import EXACT_SPEC, PACKAGED_VALUE, SolveSpec, _landing_breakpoints, load_value  # noqa: E402
-from autorot.io import problem_grid, write_text_atomic  # noqa: E402
+from autorot.io import EXACT_SPEC, PACKAGED_VALUE, SolveSpec, _landing_breakpoints, load_value, write_text_atomic  # noqa: E402, I001
 from autorot.planning.cases import CASES, case_state  # noqa: E402
 from autorot.planning.planner import plan  # noqa: E402
 from autorot.planning.policy import ValuePolicy  # noqa: E402
@@ -55,9 +60,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 from envelope import envelope_states  # noqa: E402  (the same seeded envelope)
 
 RESULTS = Path(__file__).parent / "results"
-METHODS = ("plain", "residual", "residual-soft", "soft")
+METHODS = ("plain", "residual", "residual-soft", "soft", "plain-from-oracle")
 # coarse nested grids of at most 1/8 of the landing grid's nodes (every landing limit kept)
 COARSE_SHAPES = {13: (9, 7, 7, 6, 5, 5), 9: (6, 5, 4, 4, 5, 3)}
+FORMAT_RANKS = (10, 20, 30, 40)
+PROBE_NODES = 20_000  # fixed random nodes at which each sweep's iterate is compared with the oracle
 
 
 def log(msg: str) -> None:
@@ -114,15 +121,21 @@ def run_method(method: str, args, problem, grid, spec, base_info, oracle, states
     settings = dataclasses.replace(settings, base=base_info["base"] if method.startswith("residual") else None,
                                    softmin=temps)  # fmt: skip
     bar = tqdm(total=args.iterations, desc=method, unit="sweep", file=sys.stderr)
+    rng = np.random.default_rng(7)
+    probe = np.stack([rng.integers(0, n, PROBE_NODES) for n in grid.shape], axis=1)
+    w_probe = oracle[tuple(probe.T)]
+    distances = []
 
-    def progress(rec: FTIteration, _v: object) -> None:
+    def progress(rec: FTIteration, value: FunctionTrain) -> None:
+        distances.append(float(np.linalg.norm(value.evaluate_indices(probe) - w_probe) / np.linalg.norm(w_probe)))
         bar.update(1)
-        bar.set_postfix_str(f"{rec.kind} change {rec.rel_residual:.2e} holdout {rec.holdout_residual:.2e} "
+        bar.set_postfix_str(f"{rec.kind} change {rec.rel_residual:.2e} to oracle {distances[-1]:.2e} "
                             f"{rec.wall_time_s:.0f} s")  # fmt: skip
 
+    start = FunctionTrain.from_full(grid, oracle, tol=1e-15, r_max=args.rank) if method.endswith("oracle") else None
     t0 = time.perf_counter()
     res = solve_ft(problem, grid, method=spec.method, tol=spec.tol, max_iterations=args.iterations,
-                   settings=settings, callback=progress)  # fmt: skip
+                   settings=settings, initial=start, callback=progress)  # fmt: skip
     t_solve = time.perf_counter() - t0
     bar.close()
     if method.startswith("residual"):
@@ -147,8 +160,8 @@ def run_method(method: str, args, problem, grid, spec, base_info, oracle, states
         "node_evaluations": sum(h.node_evaluations for h in res.history),
         "peak_rss_bytes_so_far": peak_rss_bytes(),
         "history": [{"kind": h.kind, "rel_change": h.rel_residual, "holdout": h.holdout_residual,
-                     "ranks": list(h.ranks), "s": h.wall_time_s, "nodes": h.node_evaluations}
-                    for h in res.history],
+                     "to_oracle_at_probe_nodes": d, "ranks": list(h.ranks), "s": h.wall_time_s,
+                     "nodes": h.node_evaluations} for h, d in zip(res.history, distances, strict=True)],
     }  # fmt: skip
     row["ratio_to_best_train"] = row["rel_l2_stored"] / row["best_train_at_rank"]
     log(f"{method}: {res.status.name.lower()}, {row['sweeps']} sweeps in {t_solve:.0f} s; stored "
@@ -171,6 +184,8 @@ def main() -> None:
     ap.add_argument("--policy-sweeps", type=int, default=4, help="fixed-policy sweeps per Bellman sweep")
     ap.add_argument("--softmin", default="30,10,3,1,0", help="mellowmax temperatures per Bellman sweep (cost)")
     ap.add_argument("--states", type=int, default=200, help="envelope states (0: the 8 starts only)")
+    ap.add_argument("--base-only", action="store_true",
+                    help="only the base and the TT-SVD errors of the exact value and correction")  # fmt: skip
     ap.add_argument("--save-values", help="folder for each method's stored nodal array (.npy)")
     ap.add_argument("--out", help="results JSON (default benchmarks/results/ft_landing[-n{N}].json)")
     args = ap.parse_args()
@@ -191,7 +206,7 @@ def main() -> None:
                           "nodes": grid.size, "oracle": oracle_meta, "problem": problem.digest,
                           "machine": platform.machine(), "cpus": os.cpu_count()}}  # fmt: skip
     base_info: dict = {}
-    if any(m.startswith("residual") for m in methods):
+    if args.base_only or any(m.startswith("residual") for m in methods):
         coarse = nested_grid(grid, COARSE_SHAPES[args.n], landing_keep(problem))
         cb = coarse_base(problem, grid, coarse, settings=spec.settings())
         wb = cb.base.to_train().to_full()
@@ -202,6 +217,20 @@ def main() -> None:
                        "rel_l2_stored": float(np.linalg.norm(wb - oracle) / np.linalg.norm(oracle))}  # fmt: skip
         log(f"coarse base {coarse.shape} ({coarse.size} nodes, 1/{grid.size / coarse.size:.1f}): "
             f"{cb.wall_time_s:.0f} s, {out['base']['rel_l2_stored']:.2e} from the oracle")  # fmt: skip
+        # what the format can hold: the exact correction's TT-SVD against the exact value's, both relative to
+        # the value's norm
+        norm = float(np.linalg.norm(oracle))
+        out["base"]["format"] = [{"rank": r, "value_tt_svd": tt_svd_error(grid, oracle, r),
+                                  "correction_tt_svd": tt_svd_error(grid, oracle - wb, r)
+                                  * float(np.linalg.norm(oracle - wb)) / norm} for r in FORMAT_RANKS]  # fmt: skip
+        for f in out["base"]["format"]:
+            log(f"rank {f['rank']:3d}: TT-SVD of the value {f['value_tt_svd']:.2e}, of the exact correction "
+                f"{f['correction_tt_svd']:.2e} (relative to the value)")  # fmt: skip
+    if args.base_only:
+        path = Path(args.out) if args.out else RESULTS / f"ft_landing-base-n{args.n}.json"
+        write_text_atomic(path, json.dumps(out, indent=1) + "\n")
+        log(f"wrote {path}")
+        return
     vt = spec.value_transform()
     oracle_policy = ValuePolicy(problem, TransformedValue(FunctionTrain.from_full(grid, oracle), vt),
                                 scheme=spec.semi_lagrangian())  # fmt: skip
@@ -218,7 +247,8 @@ def main() -> None:
         print(f"{m:14s} {r['rel_l2_stored']:9.2e} {r['best_train_at_rank']:9.2e} {r['ratio_to_best_train']:6.1f} "
               f"{r['rel_l2_v']:9.2e} {r['starts_greedy_safe']:6d} {r['envelope_greedy_safe_fraction'] or 0:6.3f} "
               f"{r['sweeps']:6d} {r['time_with_base_s']:7.0f}")  # fmt: skip
-    path = Path(args.out) if args.out else RESULTS / ("ft_landing.json" if args.n == 13 else f"ft_landing-n{args.n}.json")
+    name = "ft_landing.json" if args.n == 13 else f"ft_landing-n{args.n}.json"
+    path = Path(args.out) if args.out else RESULTS / name
     write_text_atomic(path, json.dumps(out, indent=1) + "\n")
     log(f"wrote {path}")
 

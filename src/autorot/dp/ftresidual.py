@@ -1,11 +1,13 @@
 """The residual route of FT-DP: a coarse exact base, so that the function train only carries a correction.
 
 :func:`coarse_base` solves the problem exactly (:func:`autorot.dp.exact.solve_exact`, every node of a coarse
-grid) and prolongs the stored function, a train of the coarse grid's full ranks, to the fine grid by the
-multilinear interpolation of :meth:`autorot.ft.FunctionTrain.prolong` (exact: the prolonged train's nodal values
-are the coarse interpolant's). With :attr:`autorot.dp.ftsolve.FTSettings.base` set to it, FT-DP iterates only
-the correction ``R = w - base`` of the stored function ``w``: the cross's and the rounding's errors are then
-relative to the correction, which is what the coarse grid did not resolve.
+grid, typically :func:`nested_grid` of the fine one) and reads the stored function on the fine grid by
+multilinear interpolation of the coarse nodal values (:class:`TableBase`: 2**d corner values per read, where a
+train of the coarse grid's full ranks, ~150, costs a multiple of that per read). With
+:attr:`autorot.dp.ftsolve.FTSettings.base` set to it, FT-DP iterates only the correction ``R = w - base`` of
+the stored function ``w``, and the rank cap and the rounding act on the correction alone. Measured
+(benchmarks/ft_landing.py, docs/dp.md): at a binding rank cap the correction is about as hard to hold as the
+value, and the iteration's error compounds as before.
 """
 
 from __future__ import annotations
@@ -16,7 +18,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
 from numpy.typing import NDArray
 
 from ..ft import FunctionTrain, Grid
@@ -62,8 +63,8 @@ class TableBase:
 def nested_grid(grid: Grid, shape: Sequence[int], keep: Mapping[int, Sequence[float]] | None = None) -> Grid:
     """A coarser grid whose nodes are a subset of ``grid``'s, ``shape[k]`` of them in dimension k: the two ends,
     the nodes nearest the values ``keep[k]`` (e.g. the safe-landing limits), then, one at a time, the middle
-    fine node of the gap that skips most fine nodes (so a clustering of the fine nodes is kept). Nested grids make the prolongation of :func:`coarse_base` exact
-    everywhere: the prolonged train is the coarse interpolant at every point, not only at the fine nodes.
+    fine node of the gap that skips most fine nodes (so a clustering of the fine nodes is kept). On nested grids
+    :meth:`TableBase.to_train` is the coarse interpolant at every point, not only at the fine nodes.
 
     >>> g = Grid(nodes=(np.linspace(0.0, 1.0, 9), np.linspace(0.0, 1.0, 3)))
     >>> nested_grid(g, (3, 2)).nodes[0].tolist()

@@ -516,8 +516,8 @@ def solve_ft(
     except KeyboardInterrupt:
         status = FTStatus.INTERRUPTED
     value = _Stored(v, base, settings.transform).total()
-    return FTResult(status=status, value=value, history=tuple(history),
-                    problem_digest=getattr(problem, "digest", None), wall_time_s=time.perf_counter() - t_start)  # fmt: skip
+    return FTResult(status=status, value=value, history=tuple(history), problem_digest=getattr(problem, "digest", None),
+                    wall_time_s=time.perf_counter() - t_start)  # fmt: skip
 
 
 def solve_multilevel(
