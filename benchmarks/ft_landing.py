@@ -237,7 +237,13 @@ def main() -> None:
     out["oracle_landings"] = greedy_landings(problem, oracle_policy, states, "oracle")
     log(f"oracle: greedy starts {out['oracle_landings']['starts_greedy_safe']} of 8, envelope "
         f"{out['oracle_landings']['envelope_greedy_safe_fraction']}")  # fmt: skip
-    out["methods"] = {m: run_method(m, args, problem, grid, spec, base_info, oracle, states) for m in methods}
+    name = "ft_landing.json" if args.n == 13 else f"ft_landing-n{args.n}.json"
+    path = Path(args.out) if args.out else RESULTS / name
+    out["methods"] = {}
+    for m in methods:  # the file is rewritten (atomically) after each method, so a stopped run keeps those done
+        out["methods"][m] = run_method(m, args, problem, grid, spec, base_info, oracle, states)
+        out["complete"] = len(out["methods"]) == len(methods)
+        write_text_atomic(path, json.dumps(out, indent=1) + "\n")
     print(f"{'method':14s} {'stored':>9s} {'best@r':>9s} {'ratio':>6s} {'v':>9s} {'starts':>6s} {'env':>6s} "
           f"{'sweeps':>6s} {'time s':>7s}")  # fmt: skip
     o = out["oracle_landings"]
@@ -247,9 +253,6 @@ def main() -> None:
         print(f"{m:14s} {r['rel_l2_stored']:9.2e} {r['best_train_at_rank']:9.2e} {r['ratio_to_best_train']:6.1f} "
               f"{r['rel_l2_v']:9.2e} {r['starts_greedy_safe']:6d} {r['envelope_greedy_safe_fraction'] or 0:6.3f} "
               f"{r['sweeps']:6d} {r['time_with_base_s']:7.0f}")  # fmt: skip
-    name = "ft_landing.json" if args.n == 13 else f"ft_landing-n{args.n}.json"
-    path = Path(args.out) if args.out else RESULTS / name
-    write_text_atomic(path, json.dumps(out, indent=1) + "\n")
     log(f"wrote {path}")
 
 

@@ -114,15 +114,17 @@ class FTSettings:
         ``evaluate_indices`` and ``to_train``); the iteration's train then holds
         only the correction ``R`` to it, the value being ``base + R`` (through ``transform``). The cross
         approximates ``transform(T v) - base`` (or its update), and the rank cap and the rounding act on ``R``
-        alone, so their errors are relative to the correction, not to the value. The result's ``value`` is the
-        sum (ranks of the base plus ``r_max``). Not with the double estimator.
+        alone. The result's ``value`` is the sum (ranks of the base plus ``r_max``). Not with the double
+        estimator. Measured on the landing grid (benchmarks/ft_landing.py, docs/dp.md): the correction is about as
+        hard to hold at a binding rank as the value, and the iteration's error still compounds.
     softmin : tuple of float
         Temperatures (cost units) of the mellowmax Bellman operator (:mod:`autorot.dp.softmin`;
         semi-Lagrangian only), one per Bellman sweep in turn, the last kept for the rest; ``()`` is the hard
         minimum. The mellowmax of the candidates' objectives does not select the single candidate whose value
         is most in error downwards; it exceeds the minimum by at most ``lambda log K`` and tends to it as the
         temperatures fall (anneal them, e.g. ``(30, 10, 3, 1, 0)``). Fixed-policy sweeps evaluate the greedy
-        (hard) policy.
+        (hard) policy. Measured (benchmarks/ft_landing.py): nearer the exact value than the hard minimum, still an
+        order of magnitude beyond the best train of its rank.
     """
 
     r_max: int = 15
