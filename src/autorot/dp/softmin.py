@@ -32,7 +32,7 @@ def mellowmin(q: FloatArray, temperature: float) -> FloatArray:
     are not candidates (each row needs a finite one).
 
     >>> q = np.array([[1.0, 1.0], [0.0, 10.0]])
-    >>> mellowmin(q, 1e-9).tolist()
+    >>> np.round(mellowmin(q, 1e-9), 6).tolist()  # above the minimum by at most lambda log K
     [1.0, 0.0]
     >>> bool(abs(mellowmin(q, 1e6)[1] - 5.0) < 1e-4)  # large temperature: the mean
     True
