@@ -178,11 +178,14 @@ def sl_bellman(
     scheme: SemiLagrangian = SemiLagrangian(),  # noqa: B008 (frozen)
     search: ControlSearch = ControlSearch(),  # noqa: B008 (frozen)
     incumbent: FloatArray | None = None,
+    combine: Callable[[FloatArray, FloatArray], FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray, int]:
     """Semi-Lagrangian Bellman operator at states ``points`` (n, d) (DP coordinates, any point of the box).
 
     Returns the values (n,), the minimising controls (n, m) (NaN on the ground, where the value is psi) and
     the number of drift evaluations spent. ``incumbent`` (n, m) controls (NaN rows: none) win ties.
+    ``combine(q_min, q_seen)`` makes the value from the minimum (n,) and every candidate's objective the search
+    evaluated (n, K) (default: the minimum itself; :func:`autorot.dp.softmin.sl_mellow_bellman`).
     """
     x = np.atleast_2d(np.asarray(points, dtype=float))
     n = x.shape[0]
@@ -193,16 +196,25 @@ def sl_bellman(
     if active.size == 0:
         return out_v, out_u, 0
     xa = x[active]
+    seen: list[FloatArray] = []
     calls = 0
 
     def evaluate(_level: int, u: FloatArray) -> FloatArray:
         nonlocal calls
         calls += u.shape[0] * u.shape[1]
-        return sl_q_values(problem, xa, u, values, scheme)
+        q = sl_q_values(problem, xa, u, values, scheme)
+        if combine is not None:
+            seen.append(q)
+        return q
 
     inc = None if incumbent is None else np.asarray(incumbent, dtype=float)[active]
     u, q = minimise_over_controls(evaluate, xa.shape[0], np.asarray(problem.control_lower, dtype=float),
                                   np.asarray(problem.control_upper, dtype=float), search, inc)  # fmt: skip
+    if combine is not None:
+        q_all = np.concatenate(seen, axis=1)
+        if inc is not None:  # rows without an incumbent were evaluated at a placeholder control: not a candidate
+            q_all[~np.all(np.isfinite(inc), axis=1), 0] = np.inf
+        q = combine(q, q_all)
     out_v[active], out_u[active] = q, u
     return out_v, out_u, calls * scheme.drift_evaluations()
 

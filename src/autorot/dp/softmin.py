@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .bellman import ControlSearch, minimise_over_controls
+from .bellman import ControlSearch
 from .problem import ControlProblem
-from .semilag import PointValues, SemiLagrangian, sl_q_values
+from .semilag import PointValues, SemiLagrangian, sl_bellman
 
 __all__ = ["mellowmin", "sl_mellow_bellman"]
 
@@ -61,31 +61,7 @@ def sl_mellow_bellman(
     """As :func:`autorot.dp.semilag.sl_bellman`, with the value the mellowmax of every candidate the search
     evaluated (:func:`mellowmin`) instead of their minimum; the controls returned are the search's minimisers
     (the greedy policy). Temperature 0 gives ``sl_bellman``'s values."""
-    x = np.atleast_2d(np.asarray(points, dtype=float))
-    n = x.shape[0]
-    m = np.asarray(problem.control_lower).size
-    out_v = np.asarray(problem.terminal_cost(x), dtype=float).copy()
-    out_u = np.full((n, m), np.nan)
-    active = np.flatnonzero(~np.asarray(problem.absorbing(x)))
-    if active.size == 0:
-        return out_v, out_u, 0
-    xa = x[active]
-    seen: list[FloatArray] = []
-    calls = 0
-
-    def evaluate(_level: int, u: FloatArray) -> FloatArray:
-        nonlocal calls
-        calls += u.shape[0] * u.shape[1]
-        q = sl_q_values(problem, xa, u, values, scheme)
-        seen.append(q)
-        return q
-
-    inc = None if incumbent is None else np.asarray(incumbent, dtype=float)[active]
-    u, q_min = minimise_over_controls(evaluate, xa.shape[0], np.asarray(problem.control_lower, dtype=float),
-                                      np.asarray(problem.control_upper, dtype=float), search, inc)  # fmt: skip
-    q_all = np.concatenate(seen, axis=1)
-    if inc is not None:  # rows without an incumbent were evaluated at a placeholder control: not a candidate
-        q_all[~np.all(np.isfinite(inc), axis=1), 0] = np.inf
-    soft = mellowmin(q_all, temperature) if temperature > 0 else q_min
-    out_v[active], out_u[active] = np.maximum(soft, q_min), u
-    return out_v, out_u, calls * scheme.drift_evaluations()
+    if temperature == 0:
+        return sl_bellman(problem, points, values, scheme=scheme, search=search, incumbent=incumbent)
+    return sl_bellman(problem, points, values, scheme=scheme, search=search, incumbent=incumbent,
+                      combine=lambda q_min, q_all: np.maximum(mellowmin(q_all, temperature), q_min))
