@@ -52,7 +52,8 @@ def main() -> None:
     wall = time.perf_counter() - t0
     h = vf.history
     summary = {
-        "spec": str(spec), "touchdown": args.touchdown, "grid_shape": list(vf.value.grid.shape), "nodes": vf.value.grid.size,
+        "spec": str(spec), "touchdown": args.touchdown, "grid_shape": list(vf.value.grid.shape),
+        "nodes": vf.value.grid.size,
         "status": vf.status, "wall_time_s": wall,
         "peak_memory_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
         "bellman_sweeps": [sum(1 for x in h if x.level == lv and x.kind == "bellman")

@@ -503,8 +503,7 @@ def sweep(
     if wind_aware:
         from .io import ValueFamily
 
-        family = ValueFamily.packaged(problem)
-        planner = mc.FTDPPlanner(problem=problem, value=family.policy(), family=family)
+        planner = mc.FTDPPlanner.from_family(ValueFamily.packaged(problem))
     else:
         planner = mc.ScheduledPlanner() if scheduled else mc.FTDPPlanner(problem=problem,
                                                                          value=_policy(value, problem))

@@ -321,8 +321,9 @@ TOUCHDOWN_HELP = ("what the planning model's height is the height of: the lowest
 
 def _add_touchdown(p) -> None:
     from .dp.problem import DEFAULT_TOUCHDOWN
+    from .model._params import TOUCHDOWN_OPTIONS
 
-    p.add_argument("--touchdown", choices=["wheel", "reference"], default=DEFAULT_TOUCHDOWN, help=TOUCHDOWN_HELP)
+    p.add_argument("--touchdown", choices=list(TOUCHDOWN_OPTIONS), default=DEFAULT_TOUCHDOWN, help=TOUCHDOWN_HELP)
 
 
 WIND_HELP = ("steady wind along the track the planner is told of, m/s (tailwind positive; default 0): planned "
@@ -1075,8 +1076,7 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
                 raise UserError("--wind-aware plans with the packaged value-function family: no --value")
             from .io import ValueFamily
 
-            family = ValueFamily.packaged(problem)
-            planner = mc.FTDPPlanner(problem=problem, value=family.policy(), family=family)
+            planner = mc.FTDPPlanner.from_family(ValueFamily.packaged(problem))
         else:
             planner = mc.FTDPPlanner(problem=problem, value=_value_for(problem, args.value, "sweep")[0])
     else:

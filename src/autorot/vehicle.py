@@ -125,6 +125,12 @@ class Vehicle:
         return math.pi * self.rotor_radius**2
 
     @property
+    def gear_main_below_cg(self) -> float:
+        """Main wheels below the CG, m: ``hub_height_on_ground - hub_height_above_cg`` (the hub is z0 above the
+        ground when they touch with the fuselage level)."""
+        return self.hub_height_on_ground - self.hub_height_above_cg
+
+    @property
     def solidity(self) -> float:
         """sigma = N_b c / (pi R)."""
         return self.n_blades * self.blade_chord / (math.pi * self.rotor_radius)

@@ -403,6 +403,13 @@ class FTDPPlanner:
     repair: RolloutRepair | None = RolloutRepair()  # noqa: RUF009 (frozen)
     family: ValueFamilyLike | None = None
 
+    @classmethod
+    def from_family(cls, family: ValueFamilyLike, repair: RolloutRepair | None = RolloutRepair()) -> FTDPPlanner:  # noqa: B008
+        """The planner of ``family``: each run at its own wind (and mass); its own problem and value are the
+        family's at still air and the first mass (what :meth:`describe` and a run without a family use)."""
+        mass = family.mass_factors[0]
+        return cls(problem=family.problem(0.0, mass), value=family.policy(0.0, mass), repair=repair, family=family)
+
     def for_run(self, run: RunConfig) -> FTDPPlanner:
         """This planner for ``run``: itself, or with a family the family's at the run's wind (and mass)."""
         if self.family is None:

@@ -16,6 +16,7 @@ import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,7 +57,12 @@ class TableBase:
 
     def to_train(self) -> FunctionTrain:
         """The base as a train on ``grid`` (the coarse grid's full ranks, prolonged): the same function at every
-        fine node, and everywhere when the coarse nodes are among the fine ones (:func:`nested_grid`)."""
+        fine node, and everywhere when the coarse nodes are among the fine ones (:func:`nested_grid`). Built
+        once (each iteration's norm and checkpoint read it)."""
+        return self._train
+
+    @cached_property
+    def _train(self) -> FunctionTrain:
         return FunctionTrain.from_full(self.coarse_grid, self.table).prolong(self.grid)
 
 

@@ -30,7 +30,7 @@ from ..ft import CrossPivots, CrossResult, FunctionTrain, Grid, cross
 from .bellman import ControlSearch, apply_policy, bellman, policy_for
 from .mca import DEFAULT_MAX_DT
 from .problem import ControlProblem
-from .semilag import SemiLagrangian, sl_bellman, sl_fixed_policy
+from .semilag import SemiLagrangian, sl_fixed_policy
 from .softmin import sl_mellow_bellman
 from .transform import TransformedValue, ValueTransform
 
@@ -272,13 +272,10 @@ def _bellman_box(problem, grid, values, settings, cache, counters, judge=None,
         incumbent = cache.lookup(idx) if cache is not None else None
         if settings.scheme is not None:
             points = grid.points(idx)
-            if temperature > 0:
-                v, u, drifts = sl_mellow_bellman(problem, points, values.evaluate, temperature=temperature,
-                                                 scheme=settings.scheme, search=settings.search,
-                                                 incumbent=incumbent)  # fmt: skip
-            else:
-                v, u, drifts = sl_bellman(problem, points, values.evaluate, scheme=settings.scheme,
-                                          search=settings.search, incumbent=incumbent)  # fmt: skip
+            # temperature 0: sl_bellman itself (the hard minimum)
+            v, u, drifts = sl_mellow_bellman(problem, points, values.evaluate, temperature=temperature,
+                                             scheme=settings.scheme, search=settings.search,
+                                             incumbent=incumbent)  # fmt: skip
             if judge is not None:
                 v = sl_fixed_policy(problem, points, u, judge.evaluate, scheme=settings.scheme)
                 drifts += len(idx) * settings.scheme.drift_evaluations()

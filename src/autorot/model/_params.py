@@ -209,7 +209,7 @@ class ModelParams:
         p[Param.WIND_Z] = self.wind_z
         p[Param.WHEEL_TOUCHDOWN] = 1.0 if o.touchdown == "wheel" else 0.0
         p[Param.GEAR_MAIN_FWD] = v.gear_main_fwd_of_cg
-        p[Param.GEAR_MAIN_BELOW] = v.hub_height_on_ground - v.hub_height_above_cg
+        p[Param.GEAR_MAIN_BELOW] = v.gear_main_below_cg
         p[Param.GEAR_TAIL_AFT] = v.gear_tail_aft_of_cg
         p[Param.GEAR_TAIL_BELOW] = v.gear_tail_below_cg
         p.setflags(write=False)

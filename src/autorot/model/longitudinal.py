@@ -215,8 +215,9 @@ def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
 def derivatives_given_inflow(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p):
     """Eq 8: the six state derivatives given the ideal induced velocity ``nu_m`` (the inflow residual = 0).
 
-    The state is ground-relative and so are z' = v_z (:func:`height_rate`) and the accelerations (a steady wind moves the frame
-    uniformly); the loads are those of the air-relative velocity (:func:`air_velocity`).
+    The state is ground-relative and so are z' (:func:`height_rate`: v_z, or the lowest wheel's rate) and the
+    accelerations (a steady wind moves the frame uniformly); the loads are those of the air-relative velocity
+    (:func:`air_velocity`).
     """
     ld = rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, p)
     thrust, h_force, torque, hub_moment, tail_lift, alpha_f = ld[0], ld[1], ld[2], ld[3], ld[5], ld[6]

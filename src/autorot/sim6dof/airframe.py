@@ -102,10 +102,10 @@ def airframe_loads(vb, wb, rho, f_area, s_lift, s_side, ht_area, ht_slope, ht_po
 def gear_points(vehicle) -> np.ndarray:
     """Wheel contact points in body axes (m): two main wheels and the tail wheel, shape (3, 3).
 
-    The main wheels are ``hub_height_on_ground - hub_height_above_cg`` below the CG (so the hub is
-    z0 = 4.36 m above the ground, paper Table 1, when they touch with the fuselage level).
+    The main wheels are :attr:`Vehicle.gear_main_below_cg <autorot.vehicle.Vehicle.gear_main_below_cg>` below
+    the CG (so the hub is z0 = 4.36 m above the ground, paper Table 1, when they touch with the fuselage level).
     """
-    zm = vehicle.hub_height_on_ground - vehicle.hub_height_above_cg
+    zm = vehicle.gear_main_below_cg
     xm = vehicle.gear_main_fwd_of_cg
     ym = vehicle.gear_main_half_track
     return np.array([[xm, ym, zm], [xm, -ym, zm], [-vehicle.gear_tail_aft_of_cg, 0.0, vehicle.gear_tail_below_cg]])

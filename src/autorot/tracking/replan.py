@@ -43,10 +43,9 @@ def three_dof_state(x: FloatArray, model: HelicopterModel, height: str = "refere
 
     z is minus the height of the 3-DOF reference point, or with ``height="wheel"`` of the lowest wheel (the
     planning model's :class:`~autorot.model.ModelOptions` ``touchdown``; :func:`autorot.tracking.tracker.measure`),
-    v_x and v_z
-    the earth north and down velocities (the tracker flies the trajectory northwards), theta the Euler pitch,
-    q the body pitch rate, Omega the mean blade speed about the shaft (hub speed less the mean lag rate: the
-    hub alone dips for ~0.1 s after the failure while the blades, which carry the energy, do not).
+    v_x and v_z the earth north and down velocities (the tracker flies the trajectory northwards), theta the
+    Euler pitch, q the body pitch rate, Omega the mean blade speed about the shaft (hub speed less the mean lag
+    rate: the hub alone dips for ~0.1 s after the failure while the blades, which carry the energy, do not).
     """
     from .tracker import measure  # tracker imports this module
 

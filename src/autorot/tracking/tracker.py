@@ -131,6 +131,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..model import State as State3
+from ..model._params import TOUCHDOWN_OPTIONS
 from ..planning import Trajectory
 from ..sim6dof import (
     Control,
@@ -335,8 +336,8 @@ def measure(x: FloatArray, gear: FloatArray, rotor_speed_nominal: float | None =
     :class:`~autorot.model.ModelOptions` ``touchdown``) it is the lowest wheel's. ``rotor`` is
     ``Ω / rotor_speed_nominal`` (1.0 when the nominal speed is not given).
     """
-    if plan_height not in ("reference", "wheel"):
-        raise TrackerError(f"plan height = {plan_height!r}: expected 'reference' or 'wheel'")
+    if plan_height not in TOUCHDOWN_OPTIONS:
+        raise TrackerError(f"plan height = {plan_height!r}: expected one of {list(TOUCHDOWN_OPTIONS)}")
     wheel = lowest_wheel_height(x, gear)
     return Measurement(
         height=wheel,
