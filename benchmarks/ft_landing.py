@@ -65,6 +65,7 @@ from autorot.planning.policy import ValuePolicy  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
 from envelope import envelope_states  # noqa: E402  (the same seeded envelope)
+from problem_options import add_problem_option, problem_from  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 METHODS = ("plain", "residual", "residual-soft", "soft", "api", "plain-from-oracle")
@@ -88,13 +89,14 @@ def landing_keep(problem: Problem) -> dict[int, list[float]]:
     return {k: [b * scale[k] for b in pts] for k, pts in _landing_breakpoints(problem).items()}
 
 
-def oracle_stored(problem: Problem, grid, n: int) -> tuple[np.ndarray, dict]:
-    """The exact stored function on the landing grid at ``n``: the packaged value at 13, else a solve."""
+def oracle_stored(problem: Problem, grid, n: int, exact: Path = PACKAGED_VALUE) -> tuple[np.ndarray, dict]:
+    """The exact stored function on the landing grid at ``n``: the value file ``exact`` (default the packaged
+    one, ``problem``'s) at 13, else a solve."""
     if n == 13:
-        vf = load_value(PACKAGED_VALUE, problem)
+        vf = load_value(exact, problem)
         if vf.value.grid != grid:
-            raise SystemExit("the packaged value is not on the landing grid at N = 13")
-        return vf.value.to_full(), {"source": str(PACKAGED_VALUE.name), "ranks": list(vf.value.ranks)}
+            raise SystemExit(f"{exact}: not on the landing grid at N = 13")
+        return vf.value.to_full(), {"source": str(Path(exact).name), "ranks": list(vf.value.ranks)}
     settings = dataclasses.replace(EXACT_SPEC.settings(), r_max=max(full_ranks(grid.shape)))
     t0 = time.perf_counter()
     res = solve_exact(problem, grid, settings=settings, tol=EXACT_SPEC.tol,
@@ -271,6 +273,9 @@ def main() -> None:
                     help="only the base and the TT-SVD errors of the exact value and correction")  # fmt: skip
     ap.add_argument("--save-values", help="folder for each method's stored nodal array (.npy)")
     ap.add_argument("--out", help="results JSON (default benchmarks/results/ft_landing[-n{N}].json)")
+    ap.add_argument("--exact", type=Path, default=PACKAGED_VALUE,
+                    help="N = 13: the exact value file of the problem (default: the packaged one)")
+    add_problem_option(ap)
     args = ap.parse_args()
     methods = [m for m in args.methods.split(",") if m]
     bad = [m for m in methods if m not in METHODS]
@@ -278,12 +283,12 @@ def main() -> None:
         ap.error(f"--methods {args.methods}: expected a comma list of {', '.join(METHODS)}")
     if args.rank < 1 or args.iterations < 1 or args.policy_sweeps < 0 or args.states < 0:
         ap.error("--rank and --iterations must be >= 1, --policy-sweeps and --states >= 0")
-    problem = Problem()
+    problem = problem_from(ap, args)
     spec = dataclasses.replace(SolveSpec(grid="landing", levels=(args.n,)), r_max=args.rank,
                                policy_sweeps=args.policy_sweeps)  # fmt: skip
     grid = spec.level_grid(problem, args.n)
     log(f"landing grid N = {args.n}: {grid.shape}, {grid.size} nodes")
-    oracle, oracle_meta = oracle_stored(problem, grid, args.n)
+    oracle, oracle_meta = oracle_stored(problem, grid, args.n, args.exact)
     states = envelope_states(args.states, 0, problem.model.vehicle.rotor_speed_nominal)
     out: dict = {"meta": {"command": " ".join(sys.argv), "n": args.n, "shape": list(grid.shape),
                           "nodes": grid.size, "oracle": oracle_meta, "problem": problem.digest,

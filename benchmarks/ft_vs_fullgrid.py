@@ -32,7 +32,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from autorot.dp import Problem, greedy_controls, solve_policy_iteration  # noqa: E402
+from autorot.dp import greedy_controls, solve_policy_iteration  # noqa: E402
 from autorot.dp.ftsolve import FTIteration, FTSettings, solve_ft  # noqa: E402
 from autorot.dp.fullgrid import IterationRecord, Result, interpolate, solve_sl_policy_iteration  # noqa: E402
 from autorot.dp.semilag import sl_bellman  # noqa: E402
@@ -42,6 +42,9 @@ from autorot.io import SolveSpec, problem_grid, write_text_atomic  # noqa: E402
 from autorot.planning.cases import CASES, case_state  # noqa: E402
 from autorot.planning.planner import plan  # noqa: E402
 from autorot.planning.policy import ValuePolicy  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+from problem_options import add_problem_option, problem_from  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 SAMPLE_NODES = 500
@@ -167,7 +170,7 @@ def run_sl(args: argparse.Namespace) -> None:
     spec = SolveSpec(r_max=args.max_rank if args.max_rank is not None else SolveSpec().r_max)
     settings = spec.settings()
     scheme, transform, search = settings.scheme, settings.transform, settings.search
-    problem = Problem()
+    problem = args.problem_built
     grid = problem_grid(problem, args.n, spec.z_power)
     iterations = args.iterations if args.iterations is not None else spec.iterations_per_level
     ft_tol = args.tol if args.tol is not None else spec.tol
@@ -268,7 +271,7 @@ def _json(x: object) -> object:
 def run_mca(args: argparse.Namespace) -> None:
     max_rank = args.max_rank if args.max_rank is not None else 15
     tol = args.tol if args.tol is not None else 1e-5
-    problem = Problem()
+    problem = args.problem_built
     grid = problem_grid(problem, args.n)
     t0 = time.perf_counter()
     full = solve_policy_iteration(problem, grid, tol=tol, max_iterations=30, callback=oracle_progress)
@@ -313,7 +316,9 @@ def main() -> None:
     ap.add_argument("--landable", type=float, default=1000.0, help="v threshold of the 'landable' node subset")
     ap.add_argument("--save-oracle", help="write the oracle's and FT's nodal arrays to this .npz")
     ap.add_argument("--out", help="semi-Lagrangian results JSON (default benchmarks/results/ft_vs_fullgrid.json)")
+    add_problem_option(ap)
     args = ap.parse_args()
+    args.problem_built = problem_from(ap, args)
     (run_sl if args.scheme == "semi_lagrangian" else run_mca)(args)
 
 

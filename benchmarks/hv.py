@@ -30,6 +30,7 @@ import numpy as np  # noqa: E402
 
 from autorot.analysis.hv import PLANNERS, hv_diagram  # noqa: E402
 from autorot.cli import _floats_arg, _problem, _value_for  # noqa: E402
+from autorot.dp.problem import DEFAULT_TOUCHDOWN  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
 from autorot.planning.repair import NearMissSearch, RolloutRepair  # noqa: E402
 
@@ -55,7 +56,7 @@ def main() -> None:
     ap.add_argument("--speeds", type=_floats_arg, help="speeds, m/s, comma-separated (default: --n up to the box top)")
     ap.add_argument("--heights", type=_floats_arg, help="coarse heights, m, comma-separated (default: --n from 1 m)")
     args = ap.parse_args()
-    problem = _problem("s58")
+    problem = _problem("s58", DEFAULT_TOUCHDOWN)
     value = _value_for(problem, args.value, "hv")[0] if args.method == "ftdp" else None
     if args.margins:
         out = Path(args.out) if args.out else Path(__file__).parent / "results" / "hv-margins.json"

@@ -25,6 +25,7 @@ import numpy as np
 
 from autorot.analysis.hv import FTDPClassifier, Verdict
 from autorot.cli import _problem, _value_for
+from autorot.dp.problem import DEFAULT_TOUCHDOWN
 from autorot.io import write_text_atomic
 from autorot.planning.repair import NearMissSearch, RolloutRepair
 
@@ -41,7 +42,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     direct = json.loads(Path(args.direct).read_text())
-    problem = _problem("s58")
+    problem = _problem("s58", DEFAULT_TOUCHDOWN)
     if direct["problem_digest"] != problem.digest:
         sys.stderr.write(f"note: {args.direct} was made for problem {direct['problem_digest'][:16]}, this is "
                          f"{problem.digest[:16]} (the direct method's limits are its own options)\n")  # fmt: skip

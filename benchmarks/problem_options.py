@@ -4,9 +4,9 @@ A value file records only its problem's digest, so every script that solves, pla
 given the same changes (the digest check then refuses a value file solved for another problem)::
 
     python benchmarks/studies/flare_value.py --recipe landing --problem landing_aim=1.0,2.0,0.1396,0.1396 \
-        --problem rotor_speed_range=0.62,1.15 --out value-aim.npz
-    python benchmarks/value_quality.py --value value-aim.npz --problem landing_aim=1.0,2.0,0.1396,0.1396 \
-        --problem rotor_speed_range=0.62,1.15
+        --out value-aim.npz
+    python benchmarks/value_quality.py --value value-aim.npz --problem landing_aim=1.0,2.0,0.1396,0.1396
+    python benchmarks/ft_landing.py --problem rotor_speed_range=0.6,1.15 --exact value-r60.npz   # the 60 % box
 
 FIELD is a field of ``Problem`` holding a number or a tuple of numbers, VALUES its value(s) comma-separated, in
 the field's own units (SI, angles in rad).

@@ -8,7 +8,8 @@
 With --replan-rate and/or --feedback the same runs (the same seed: the same draws) are flown again, replanning at
 that rate and/or under the value function's feedback (autorot.tracking.feedback), and compared run by run with
 the open-loop flights (--no-open-loop: only those flights). The verdict's rotor floor is --rotor-floor (default
-60 %, the planning box); every summary also counts the runs that are safe with the paper's 70 % floor.
+60 %; the planning box ends at 62 %, a reserve); every summary also counts the runs that are safe with the
+paper's 70 % floor.
 
 With --landability each draw is also checked for a safe landing from the state the planner is handed
 (autorot.analysis.montecarlo.LandabilityCheck: the direct method on the 3-DOF model with the draw's mass and

@@ -252,8 +252,9 @@ def test_every_help_documents_the_exit_codes(capsys):
 
 
 def test_plan_exit_status_is_the_landings_verdict(capsys):
-    """The packaged value: case 1 lands safely; case 4's greedy plan without repair leaves the box in rotor
-    speed (tests/planning/test_repair.py)."""
+    """The packaged value: case 1 lands safely; case 4's greedy plan without repair touches down pitched past
+    the limit (tests/planning/test_repair.py), and a hover entry at 30 m with 95 % rotor speed leaves the box
+    through the rotor-speed floor."""
     code, out, _ = run(capsys, "plan", "--case", "1", "--json")
     r = json.loads(out)
     assert code == EXIT_OK and r["landed_safely"] is True
@@ -264,6 +265,9 @@ def test_plan_exit_status_is_the_landings_verdict(capsys):
     assert {"initial_state", "touchdown", "landed_safely", "min_rotor_pct", "cost", "plan_time_s",
             "trajectory_points", "kernel_load_s"} <= set(r)  # fmt: skip
     # units as on the command line: the rotor speed in rpm, never the enum name and rad/s
+    code, out, _ = run(capsys, "plan", "--state=-30,0,0,0,0,223", "--no-repair", "--json")
+    r = json.loads(out)
+    assert code == EXIT_UNSAFE and r["termination"] == "left_box"
     assert r["message"].startswith("left the state box in rotor speed = ") and " rpm at t = " in r["message"]
     assert "OMEGA" not in r["message"]
 
@@ -310,7 +314,7 @@ def test_plan_takes_a_transformed_value_or_its_policy_alike(packaged):
     from autorot.planning.policy import ValuePolicy
 
     problem, vf = packaged
-    x0 = case_state("1", problem.model.vehicle)
+    x0 = case_state("3", problem.model.vehicle)  # its greedy plan lands (tests/planning/test_planner.py)
     policy = vf.policy(problem)
     first, again = plan(x0, problem, policy, repair_with=None), plan(x0, problem, policy, repair_with=None)
     by_value = plan(x0, problem, vf.values(), scheme=vf.spec.semi_lagrangian(), repair_with=None)

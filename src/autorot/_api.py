@@ -279,8 +279,8 @@ def track(
     gains : TrackerGains, optional
         Tracker gains (default: the packaged set, ``autorot/tracking/gains.toml``).
     rotor_floor : float
-        Rotor-speed floor of the safe-landing verdict, fraction of the nominal speed (default 0.60, the planning
-        box; the paper's SQP used 0.70).
+        Rotor-speed floor of the safe-landing verdict, fraction of the nominal speed (default 0.60, planner.md
+        §1's; the default problem's box ends at 0.62, a reserve; the paper's SQP used 0.70).
     ground_effect : bool
         Ground effect on the 6-DOF rotor inflow (default True, Cheeseman-Bennett as in the 3-DOF planning
         model; False is the paper's 6-DOF model; ``autorot track --no-ground-effect``).

@@ -894,8 +894,8 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> int:
     return EXIT_OK if r["landed_safely"] else EXIT_UNSAFE
 
 
-ROTOR_FLOOR_HELP = ("rotor-speed floor of the safe-landing verdict, %% of nominal (default 60: the planning box; "
-                    "the paper's SQP used 70)")
+ROTOR_FLOOR_HELP = ("rotor-speed floor of the safe-landing verdict, %% of nominal (default 60; the planning box "
+                    "ends at 62, a reserve; the paper's SQP used 70)")
 
 
 def _add_track(sub) -> None:

@@ -138,10 +138,10 @@ def packaged_policy():
     return problem, load_value(PACKAGED_VALUE, problem).policy(problem)
 
 
-# entries of the 30 x 30 grid (m, m/s): greedy safe; near misses the full repair lands (v_z at touchdown, rotor floor
-# at the ground); a near miss nobody lands; a crash (rotor floor at 20 m); a near miss only the full repair lands
-HV_HEIGHTS = np.array([1.0, 5.103, 1.0, 1.0, 21.517, 5.103])
-HV_SPEEDS = np.array([2.069, 0.0, 1.034, 12.414, 0.0, 27.931])
+# entries of the 30 x 30 grid (m, m/s; benchmarks/results/hv.json and hv-nearmiss.json): greedy safe; two near
+# misses the search lands; a near miss it does not (v_x 3.6 m/s at touchdown); a crash from a hover at 21.5 m
+HV_HEIGHTS = np.array([1.0, 5.103, 9.207, 91.276, 21.517])
+HV_SPEEDS = np.array([0.0, 4.138, 27.931, 6.207, 0.0])
 
 
 def test_the_near_miss_search_never_calls_safe_what_the_repair_calls_unsafe(packaged_policy):

@@ -36,7 +36,7 @@ def test_paper_set_and_default_changes():
     # the defaults differ from the paper exactly by the documented changes (Problem, Notes)
     diff = {f.name for f in dataclasses.fields(Problem) if getattr(P, f.name) != getattr(paper, f.name)}
     assert diff == {"stage_weights", "landing_penalty", "unsafe_landing_cost", "face_cost", "discount", "faces",
-                    "theta_range"}  # fmt: skip
+                    "theta_range", "rotor_speed_range"}  # fmt: skip
     assert (P.landing_penalty, P.unsafe_landing_cost, P.discount) == ("exceedance", 3000.0, 0.01)
     assert (P.faces, P.face_cost, P.face_layer, P.hard_faces) == ("soft", 2000.0, 0.10, ((5, -1),))
     np.testing.assert_allclose(P.stage_weights, 0.05 * np.array(paper.stage_weights), rtol=1e-15)
@@ -44,7 +44,8 @@ def test_paper_set_and_default_changes():
 
 
 def test_boxes_in_si_and_normalised_units():
-    np.testing.assert_allclose(P.state_lower, [-120, -5, -5, math.radians(-45), -0.5, 0.6 * OM0])
+    np.testing.assert_allclose(P.state_lower, [-120, -5, -5, math.radians(-45), -0.5, 0.62 * OM0])
+    assert Problem.paper().rotor_speed_range == (0.6, 1.15)  # planner.md §1's box; 62 %: a reserve (docstring)
     np.testing.assert_allclose(P.state_upper, [0, 30, 25, math.radians(45), 0.5, 1.15 * OM0])
     np.testing.assert_allclose(P.lower, P.state_lower * state_scale(P.model))
     assert P.upper[0] == 0.0  # the ground is the top face

@@ -39,10 +39,12 @@ def test_still_air_rhs_is_the_model_before_the_wind_bit_for_bit(torque):
 
 
 def test_still_air_digests_are_unchanged_and_a_wind_changes_them():
-    # the digest of the default model and problem before the wind entries (commit 57be225): the packaged value
-    # function is checked against the problem's
+    # the digest of the default model and of the problem with the 60 % rotor box before the wind entries (commit
+    # 57be225), and of the default problem (its 62 % rotor box): the packaged value function is checked against it
     assert ModelParams().digest == "b902f7bc5026815320343dbd2be27b19356490a80f947441b5e648aa8c3f3c37"
-    assert Problem().digest == "03080eaaed7fc35cff7adccceaa91e00e30a681ab94a1469865bbc4a19dd8538"
+    old_box = Problem(rotor_speed_range=(0.6, 1.15))
+    assert old_box.digest == "03080eaaed7fc35cff7adccceaa91e00e30a681ab94a1469865bbc4a19dd8538"
+    assert Problem().digest == "b18a7221a3ddd6e528aeff8e8a5eea07ea4f73750c3a187240fcf82170f76785"
     assert Problem(model=ModelParams(wind_x=-0.0, wind_z=0.0)).digest == Problem().digest
     digests = {ModelParams(wind_x=w).digest for w in (-3.0, 3.0)} | {ModelParams(wind_z=1.0).digest}
     assert len(digests) == 3 and ModelParams().digest not in digests

@@ -298,3 +298,41 @@ def test_compiled_rollout_equals_the_step_by_step_one_over_the_box(rng):
         b = rollout(x0, policy, problem.model, t_max=1.0, box=box)
         assert a.termination == b.termination and a.message == b.message
         assert np.array_equal(a.t, b.t) and np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u)
+
+
+def test_in_the_rotor_reserve_the_policy_is_asked_at_the_box_floor_on_both_paths():
+    """Between the verdict's 60 % floor and the box's 62 % (Problem.flight_box) the greedy control is the one
+    at the box's floor, compiled and numpy alike, and the one-kernel closed loop flown from there is the
+    step-by-step rollout in the flight box, bit for bit."""
+    from autorot.model import State
+    from autorot.planning.rollout import rollout
+
+    problem = Problem()
+    om0 = problem.model.vehicle.rotor_speed_nominal
+    lo, hi = problem.flight_box()
+    assert lo[State.OMEGA] == pytest.approx(0.60 * om0, rel=1e-15) and problem.state_lower[State.OMEGA] > lo[5]
+    np.testing.assert_array_equal(np.delete(lo, State.OMEGA), np.delete(problem.state_lower, State.OMEGA))
+    np.testing.assert_array_equal(hi, problem.state_upper)
+    paper_lo, _ = Problem.paper().flight_box()
+    np.testing.assert_array_equal(paper_lo, Problem.paper().state_lower)  # its box floor is the verdict's
+    value = TransformedValue(_random_train(problem, seed=7), ValueTransform(kind="log", scale=5.0))
+    fast = ValuePolicy(problem, value, scheme=SemiLagrangian())
+    slow = ValuePolicy(problem, value, scheme=SemiLagrangian(), compiled=False)
+    x = case_state("1", problem.model.vehicle).copy()
+    x[State.Z], x[State.OMEGA] = -20.0, 0.61 * om0
+    at_floor = x.copy()
+    at_floor[State.OMEGA] = problem.state_lower[State.OMEGA]
+    for policy in (fast, slow):
+        np.testing.assert_array_equal(policy(x), policy(at_floor))
+    np.testing.assert_allclose(fast(x), slow(x), rtol=RTOL, atol=0.0)
+    a = fast.rollout(x, t_max=3.0, box=(lo, hi))
+    b = rollout(x, fast, problem.model, t_max=3.0, box=(lo, hi))
+    assert a.termination == b.termination and a.message == b.message
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.u, b.u)
+    assert np.min(a.x[:, State.OMEGA]) < problem.state_lower[State.OMEGA]  # it flew in the reserve
+
+
+def test_a_flight_boxs_rotor_floor_out_of_range_is_one_line():
+    with pytest.raises(ValueError, match=r"rotor_floor = 1.5: must be in \(0, 1\] x Omega0") as err:
+        Problem().flight_box(1.5)
+    assert "\n" not in str(err.value)

@@ -120,10 +120,10 @@ def test_plan_cli(capsys, tmp_path, value):
     assert code == 2 and err.count("\n") == 1
 
 
-# the paper starts the packaged value's greedy plans land safely (README, "The packaged value function and its
-# plans"); 2 touches down at v_x 3.3 m/s, 4 and 6b reach the rotor-speed floor just above the ground (all three
-# are repaired: test_repair.py)
-PACKAGED_LANDS = ("1", "3", "6a", "6c", "6dof")
+# the paper starts the packaged value's greedy plans land safely (docs/planner.md, "The paper's starts"); 2
+# touches down at v_x 3.4 m/s, and 1, 4 and 6dof pitched 12.01-12.07 deg, on the 12 deg limit (all four are
+# repaired: test_repair.py); 6a lands with the rotor at 61.2 %, in the reserve below the box's 62 % floor
+PACKAGED_LANDS = ("3", "6a", "6b", "6c")
 
 
 def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():

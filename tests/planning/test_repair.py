@@ -31,11 +31,12 @@ def _run(last, termination=Termination.TOUCHDOWN):
         ({State.VX: -3.01}, "v_x"),
         ({State.THETA: math.radians(12.1)}, "theta"),
         ({State.Q: math.radians(-10.5)}, "q"),
-        ({State.OMEGA: 0.599 * OMEGA0}, "box"),  # safe by eq 28, but below the rotor-speed floor of the box
+        ({State.OMEGA: 0.619 * OMEGA0}, None),  # below the box's 62 % floor, in its reserve above the verdict's 60 %
+        ({State.OMEGA: 0.599 * OMEGA0}, "box"),  # safe by eq 28, but below the verdict's 60 % rotor-speed floor
     ],
 )
 def test_failure_reasons_of_a_touchdown(change, reason):
-    td = np.array([0.0, 2.9, 1.9, math.radians(11.9), math.radians(9.9), 0.61 * OMEGA0])
+    td = np.array([0.0, 2.9, 1.9, math.radians(11.9), math.radians(9.9), 0.63 * OMEGA0])
     for k, v in change.items():
         td[k] = v
     run = _run(td)
@@ -108,8 +109,8 @@ def test_repair_is_deterministic():
 
 
 def test_the_packaged_value_lands_every_paper_case_with_the_repair():
-    """The greedy plans of cases 2, 4 and 6b do not land (v_x 3.3 m/s; the rotor floor 1-6 cm above the
-    ground); repaired, all eight paper starts land inside the box, and the others are not touched."""
+    """The greedy plans of cases 1, 2, 4 and 6dof do not land (2: v_x 3.4 m/s; the others pitched 12.01-12.07
+    deg); repaired, all eight paper starts land inside the flight box, and the others are not touched."""
     from autorot.io import PACKAGED_VALUE, load_value
     from autorot.planning.cases import CASES
 
@@ -122,7 +123,7 @@ def test_the_packaged_value_lands_every_paper_case_with_the_repair():
         if res.repair is not None:
             repaired.append(name)
             assert res.cost < res.repair.greedy_cost  # the unsafe greedy touchdown costs its exceedance
-    assert repaired == ["2", "4", "6b"]
+    assert repaired == ["1", "2", "4", "6dof"]
 
 
 def test_plan_cli_reports_the_repair_and_can_do_without(capsys):
@@ -132,13 +133,14 @@ def test_plan_cli_reports_the_repair_and_can_do_without(capsys):
 
     assert main(["plan", "--case", "4", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["landed_safely"] and r["repair"]["greedy_reason"] == "left_box" and r["repair"]["branch_t_s"] > 0
+    assert r["landed_safely"] and r["repair"]["greedy_reason"] == "theta" and r["repair"]["branch_t_s"] > 0
     assert main(["plan", "--case", "4", "--no-repair", "--json"]) == 3  # computed, not a safe landing
     r = json.loads(capsys.readouterr().out)
-    assert not r["landed_safely"] and r["repair"] is None and r["termination"] == "left_box"
+    assert not r["landed_safely"] and r["repair"] is None and r["termination"] == "touchdown"
     assert main(["plan", "--case", "4"]) == 0
     out = capsys.readouterr().out
-    assert "the greedy plan did not land (left the state box in rotor speed" in out and "repaired from t = " in out
+    assert "the greedy plan did not land (touchdown at t = " in out and "theta beyond its limit" in out
+    assert "repaired from t = " in out
 
 
 # ------------------------------------------------------------------------------------------- near-miss search
@@ -188,7 +190,7 @@ def test_near_miss_moves_and_branch_points_are_the_repairs():
 def test_near_miss_is_a_narrow_miss_of_eq_28_or_the_rotor_floor_at_the_ground(change, termination, near):
     from autorot.planning.repair import NearMissSearch
 
-    end = np.array([0.0, 2.9, 1.9, math.radians(11.9), math.radians(9.9), 0.61 * OMEGA0])
+    end = np.array([0.0, 2.9, 1.9, math.radians(11.9), math.radians(9.9), 0.63 * OMEGA0])
     for k, v in change.items():
         end[k] = v
     assert NearMissSearch().is_near_miss(_run(end, termination), PROBLEM) is near

@@ -5,15 +5,15 @@ What is checked, independently of any tuning:
 * the claim the module rests on: each policy call gives exactly the first control of the greedy plan from the
   mapped state (replanning every 0.05 s and flying each plan's first step *is* the feedback law);
 * the state mapping (the lowest wheel's height, clamping into the box, counted) and the trim offsets;
-* the verdict's rotor floor equals the planning box's floor;
+* the planning box's rotor floor (62 %) keeps a reserve above the verdict's (60 %);
 * bad input: one error line naming the value.
 
 And the pinned flights (the packaged value function, the packaged tracker gains) on the 6-DOF model with its
-ground effect (the default): every paper start touches down within eq 28 and |phi| <= 10 deg under the feedback
-law, and 4 of the 7 flown keep the rotor above the 60 % floor; 6dof, 3 and 6b end 0.3-1.7 % below it (strict
-xfails with their numbers). Without ground effect (the paper's 6-DOF model) all of them are safe; the 6dof start is
-flown that way too. Case 1 is not flown apart: the 6-DOF starts from its own trim, so cases 1 and 6dof are the
-same flight. ``python benchmarks/paper_starts_6dof.py --flights feedback --ground-effect both`` flies them all.
+ground effect (the default): every paper start lands safely under the feedback law (eq 28, |phi| <= 10 deg, the
+rotor above 60 %), asked only inside the box but for the rotor reserve. The 6dof start is flown without ground
+effect too (the paper's 6-DOF model). Case 1 is not flown apart: the 6-DOF starts from its own trim, so cases 1
+and 6dof are the same flight. ``python benchmarks/paper_starts_6dof.py --flights feedback --ground-effect both``
+flies them all.
 """
 
 import dataclasses
@@ -41,9 +41,10 @@ def policy(problem):
     return load_value(PACKAGED_VALUE, problem).policy(problem)
 
 
-def test_the_verdicts_rotor_floor_is_the_planning_box_floor(problem):
+def test_the_planning_box_keeps_a_rotor_reserve_above_the_verdicts_floor(problem):
     floor = problem.state_lower[5] / problem.model.vehicle.rotor_speed_nominal
-    assert SafeLandingLimits().rotor == pytest.approx(floor, rel=1e-12)
+    assert SafeLandingLimits().rotor == 0.60  # planner.md §1
+    assert floor == pytest.approx(0.62, rel=1e-12)  # Problem's docstring: the slip below the box floor is ~1 %
 
 
 @pytest.mark.parametrize(
@@ -128,29 +129,15 @@ def test_trim_offsets_put_the_policys_level_trim_on_the_6dof_trim(policy, model,
     assert abs(ctl.offset[0]) < math.radians(2.0)  # the two rotors' trims are ~0.7 deg apart (README)
 
 
-def _below_the_rotor_floor(touchdown: str, rotor: float, without: float):
-    return pytest.mark.xfail(raises=AssertionError, strict=True, reason=(
-        f"with ground effect: touchdown {touchdown} (eq 28 and phi met), but the rotor falls to {rotor} %, below "
-        f"the 60 % floor (without ground effect: {without} %, safe)"))  # fmt: skip
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("case", [
-    pytest.param("6dof", marks=_below_the_rotor_floor("v_z 0.58, v_xb 1.82 m/s, theta 11.3 deg", 59.7, 60.9)),
-    "2",
-    pytest.param("3", marks=_below_the_rotor_floor("v_z 0.96, v_xb 0.46 m/s, theta 11.0 deg", 58.4, 62.9)),
-    "4",
-    "6a",
-    pytest.param("6b", marks=_below_the_rotor_floor("v_z 0.87, v_xb 0.45 m/s, theta 10.6 deg", 58.3, 62.8)),
-    "6c",
-])  # fmt: skip
+@pytest.mark.parametrize("case", ["6dof", "2", "3", "4", "6a", "6b", "6c"])
 def test_paper_starts_land_safely_under_feedback(policy, vehicle, model, case):
     _fly_paper_start_under_feedback(policy, vehicle, model, case)
 
 
 @pytest.mark.slow
 def test_the_6dof_start_lands_safely_under_feedback_without_ground_effect(policy, vehicle):
-    # the paper's 6-DOF model (no ground effect): the flight the xfail above is measured against
+    # the paper's 6-DOF model (no ground effect)
     from autorot.sim6dof import HelicopterModel, ModelConfig
 
     _fly_paper_start_under_feedback(policy, vehicle, HelicopterModel.from_vehicle(vehicle, ModelConfig(
@@ -171,7 +158,11 @@ def _fly_paper_start_under_feedback(policy, vehicle, model, case):
     assert r.min_rotor_pct >= 100.0 * lim.rotor
     assert r.landed_safely
     assert r.reset_time is not None and r.reset_time < td.t  # the slow-landing reset happened (spec A)
-    assert r.clamped_calls == 0  # never outside the value function's box
+    log, box_lo, box_hi = r.log, policy.problem.state_lower, policy.problem.state_upper
+    inside = (log.x3 >= box_lo) & (log.x3 <= box_hi)
+    assert np.all(inside[:, :5])  # never outside the value function's box, but in the rotor reserve (62 -> 60 %):
+    assert np.all(log.x3[:, 5] >= lim.rotor * vehicle.rotor_speed_nominal)
+    assert r.clamped_calls == np.count_nonzero(~inside[:, 5])  # ... where the policy is asked at the box floor
     assert r.history.rotor_fraction[0] == pytest.approx(x0[5] / vehicle.rotor_speed_nominal, rel=1e-12)
 
 

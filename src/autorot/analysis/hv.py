@@ -404,7 +404,7 @@ class FTDPClassifier(_EntryClassifier):
         from ..planning.rollout import Termination, rollout, rollout_batch
 
         policy = self.value if isinstance(self.value, ValuePolicy) else ValuePolicy(self.problem, self.value)
-        box = (self.problem.state_lower, self.problem.state_upper)
+        box = self.problem.flight_box()
         if not self.batch and self.search is not None:  # point by point: each greedy plan, then its search alone
             runs = [self._searched([rollout(x, policy, self.problem.model, dt=self.dt, t_max=self.t_max, box=box)],
                                    policy)[0] for x in x0]  # fmt: skip

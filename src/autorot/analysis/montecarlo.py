@@ -771,7 +771,10 @@ class LandabilityCheck:
             options = DirectOptions(intervals=self.intervals, max_iterations=self.max_iterations,
                                     max_guesses=self.max_guesses, descent_rate_min=vz_lo, descent_rate_max=vz_hi,
                                     rotor_speed_min=min(self.rotor_floor + self.rotor_margin, 1.0))  # fmt: skip
-            _DIRECT_SOLVERS[key] = DirectSolver(self.problem, options, mass_and_wind=True)
+            # the physics' floor, not the planning box's reserve above it (Problem.flight_box)
+            lo, hi = self.problem.rotor_speed_range
+            problem = replace(self.problem, rotor_speed_range=(min(lo, self.rotor_floor), hi))
+            _DIRECT_SOLVERS[key] = DirectSolver(problem, options, mass_and_wind=True)
         return _DIRECT_SOLVERS[key]
 
     def model_for(self, run: RunConfig):

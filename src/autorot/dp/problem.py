@@ -46,6 +46,7 @@ __all__ = [
     "Faces",
     "PROBLEM_FORMAT",
     "Problem",
+    "VERDICT_ROTOR_FLOOR",
     "exceedance_form",
     "face_penalty_form",
     "safe_landing_form",
@@ -67,6 +68,9 @@ PAPER_STAGE_WEIGHTS = (50.0, 12.5, 5.0, 1.0, 0.5, 10.0, 1.0, 1.0)
 # The default: the paper's shape, scaled so that the landing cost dominates the flight (Problem, Notes).
 TUNED_STAGE_WEIGHTS = tuple(0.05 * w for w in PAPER_STAGE_WEIGHTS)
 PAPER_TERMINAL_WEIGHTS = (400.0, 0.25, 0.25, 0.2, 0.03)
+# The rotor-speed floor of a safe landing, x Omega0 (planner.md §1's box floor; the verdict of the 3-DOF plans and of
+# the 6-DOF flights). The default problem's box ends above it (a reserve): :meth:`Problem.flight_box`.
+VERDICT_ROTOR_FLOOR = 0.60
 # A touchdown is "on the ground" when |z| is below this (m): grid nodes sit at z = 0 exactly, rollouts locate
 # the crossing to round-off; anything larger is a state in the air.
 GROUND_TOLERANCE = 1e-6
@@ -246,6 +250,12 @@ class Problem:
       8^6 grid within a cell of one, and the FT iterations oscillated (relative change 0.5-0.8 per sweep,
       measured); the soft layer is a smooth state constraint (0.1-0.15 relative change, then converging).
 
+    - ``rotor_speed_range`` from 62 % (planner.md §1: 60 %, the verdict's floor, which stays at 60 %): a rotor
+      reserve. With the floor at 60 % the greedy policy let the rotor slip about 1 % below it before the hard
+      face's exit cost showed in the interpolated value (the rotor nodes are 9 % apart); under 6-DOF feedback
+      with the ground effect 4 of the 8 paper starts then ended at 58.3-59.7 %. With 62 %: 8 of 8, and the
+      feedback sweep of 200 draws 104 safe against 86 (docs/dp.md, "A rotor reserve in the planning box").
+
     The start cost (eq 29) is the initial value function of the iterations; it does not change the fixed point.
     On the ground the value is psi itself (the ground nodes are absorbing).
     """
@@ -269,7 +279,7 @@ class Problem:
     vz_range: tuple[float, float] = (-5.0, 25.0)
     theta_range: tuple[float, float] = (math.radians(-45.0), math.radians(45.0))
     q_range: tuple[float, float] = (-0.5, 0.5)
-    rotor_speed_range: tuple[float, float] = (0.6, 1.15)
+    rotor_speed_range: tuple[float, float] = (0.62, 1.15)
     collective_range: tuple[float, float] = (math.radians(-2.0), math.radians(16.0))
     cyclic_range: tuple[float, float] = (math.radians(-10.0), math.radians(10.0))
     discount: float = 0.01
@@ -335,6 +345,7 @@ class Problem:
         """
         base: dict[str, object] = {"stage_weights": PAPER_STAGE_WEIGHTS, "landing_penalty": "step",
                                    "theta_range": (math.radians(-30.0), math.radians(30.0)),
+                                   "rotor_speed_range": (0.6, 1.15),
                                    "unsafe_landing_cost": 0.0, "discount": 0.1, "faces": "absorbing",
                                    "face_cost": 0.0}  # fmt: skip
         base.update(changes)
@@ -392,6 +403,17 @@ class Problem:
     def state_upper(self) -> FloatArray:
         """Upper corner of the state box in SI units, shape (6,)."""
         return self._box_si(1)
+
+    def flight_box(self, rotor_floor: float = VERDICT_ROTOR_FLOOR) -> tuple[FloatArray, FloatArray]:
+        """SI corners of the box a flight under the value function's policy stays valid in: the state box with
+        its rotor-speed floor lowered to ``rotor_floor`` (x Omega0) when that is lower (the default problem's
+        62 % floor is a reserve above the verdict's 60 %). Between the two floors the policy is asked at the
+        box's floor (:class:`autorot.planning.policy.ValuePolicy` clamps states into the box)."""
+        if not (math.isfinite(rotor_floor) and 0.0 < rotor_floor <= 1.0):
+            raise ValueError(f"rotor_floor = {rotor_floor!r}: must be in (0, 1] x Omega0")
+        lo = np.array(self.state_lower)
+        lo[State.OMEGA] = min(lo[State.OMEGA], rotor_floor * self.model.vehicle.rotor_speed_nominal)
+        return lo, np.array(self.state_upper)
 
     def _box_si(self, k: int) -> FloatArray:
         om0 = self.model.vehicle.rotor_speed_nominal

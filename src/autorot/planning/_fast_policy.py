@@ -431,10 +431,10 @@ def _greedy_batch_parallel(xs, p, f, i, nodes, node_start, cores, core_start, ra
 def _greedy_rollout(x0, steps, dt, box_lo, box_hi, p, f, i, nodes, node_start, cores, core_start, ranks, coarse,
                     zoom_t, xs, us, status, par):  # fmt: skip  # pragma: no cover - compiled
     """``rollout`` under the greedy control, in SI units: at each step the greedy control of the normalised
-    state (eq 18, as ``Problem.normalize``) is held over one classical RK4 step (the model's ``rk4_into``),
-    until the ground (z >= 0), a state outside ``box_lo``/``box_hi`` (SI), a failed inflow solve, or ``steps``
-    steps; ``par`` as in :func:`_greedy`. Fills ``xs`` (steps + 1, 6) and ``us`` (steps, 2); returns (steps
-    flown, FLYING / DOWN / OUT, drift evaluations of the searches)."""
+    state (eq 18, as ``Problem.normalize``, clamped into the value's box) is held over one classical RK4 step
+    (the model's ``rk4_into``), until the ground (z >= 0), a state outside ``box_lo``/``box_hi`` (SI), a failed
+    inflow solve, or ``steps`` steps; ``par`` as in :func:`_greedy`. Fills ``xs`` (steps + 1, 6) and ``us``
+    (steps, 2); returns (steps flown, FLYING / DOWN / OUT, drift evaluations of the searches)."""
     s, cs = f[_XSCALE : _XSCALE + 6], f[_USCALE : _USCALE + 2]
     w, best = _scratch(ranks, coarse, zoom_t, i)
     work = np.empty((5, 6))
@@ -443,8 +443,8 @@ def _greedy_rollout(x0, steps, dt, box_lo, box_hi, p, f, i, nodes, node_start, c
     drifts = 0
     per = 2 if i[_I_HEUN] else 1
     for k in range(steps):
-        for j in range(6):
-            xn[j] = xs[k, j] * s[j]
+        for j in range(6):  # the policy is asked at the nearest state of the value's box (ValuePolicy.normalized)
+            xn[j] = min(max(xs[k, j] * s[j], f[_LOWER + j]), f[_UPPER + j])
         u0, u1, _, cand, bad = _greedy(xn, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoom_t, w,
                                        best, par)  # fmt: skip
         drifts += cand * per

@@ -159,8 +159,9 @@ def plan(
     """Greedy landing trajectory from the SI state ``x0`` under ``value``'s implicit policy (planner.md sec. 5).
 
     A greedy plan that does not land (:func:`~autorot.planning.repair.lands`: safe by eqs 21/28 and inside the
-    box throughout) is repaired by the rollout algorithm (:mod:`autorot.planning.repair`) unless
-    ``repair_with`` is None; ``PlanResult.repair`` says what was done, and ``plan_time_s`` includes it.
+    flight box throughout, :meth:`~autorot.dp.problem.Problem.flight_box`) is repaired by the rollout algorithm
+    (:mod:`autorot.planning.repair`) unless ``repair_with`` is None; ``PlanResult.repair`` says what was done,
+    and ``plan_time_s`` includes it.
 
     ``value`` is a :class:`ValuePolicy` (``ValueFile.policy(problem)``) or a :class:`TransformedValue`
     (``ValueFile.values()``; its policy uses ``scheme``); a bare FunctionTrain raises ``TypeError``
@@ -171,7 +172,7 @@ def plan(
     policy = as_policy(value, problem, scheme=scheme)
     load = policy.claim_kernel_load_s()
     t0 = time.perf_counter()
-    r = policy.rollout(x0, dt=dt, t_max=t_max, box=(problem.state_lower, problem.state_upper))
+    r = policy.rollout(x0, dt=dt, t_max=t_max, box=problem.flight_box())
     r, report = repaired(r, policy, problem, repair_with, dt=dt, t_max=t_max)
     traj = trajectory_from_rollout(r, n_points, height=problem.model.options.touchdown)
     elapsed = time.perf_counter() - t0

@@ -106,8 +106,10 @@ class ValuePolicy:
         return geo, stencil
 
     def normalized(self, xn: np.ndarray) -> np.ndarray:
-        """Greedy normalised controls (n, 2) at normalised states (n, 6) inside the box."""
-        xn = np.atleast_2d(np.asarray(xn, dtype=float))
+        """Greedy normalised controls (n, 2) at normalised states (n, 6), each asked at the nearest state of the
+        box (a state outside it, such as a rotor speed between the box's floor and the verdict's,
+        :meth:`~autorot.dp.problem.Problem.flight_box`, is clamped into it: the value is never extrapolated)."""
+        xn = np.clip(np.atleast_2d(np.asarray(xn, dtype=float)), self._lower, self._upper)
         if self._fast is not None:
             _, u, drifts = self._fast.bellman(xn)
             self.drift_evaluations += drifts

@@ -117,8 +117,8 @@ class RepairReport:
 def failure_reason(run: Rollout, problem: Problem) -> str | None:
     """None if ``run`` lands (:func:`lands`), else why not: the run's termination if it is no touchdown
     (``"left_box"``, ``"time_limit"``), the first limit of eq 28 exceeded at touchdown in the order ``"v_z"``,
-    ``"v_x"``, ``"theta"``, ``"q"``, or ``"box"`` for a touchdown state outside the box (below the rotor-speed
-    floor, in practice)."""
+    ``"v_x"``, ``"theta"``, ``"q"``, or ``"box"`` for a touchdown state outside the flight box
+    (:meth:`~autorot.dp.problem.Problem.flight_box`: below the verdict's rotor-speed floor, in practice)."""
     if run.termination is not Termination.TOUCHDOWN:
         return run.termination.value
     x = run.x[-1]
@@ -130,14 +130,15 @@ def failure_reason(run: Rollout, problem: Problem) -> str | None:
         if abs(x[State.THETA]) > problem.landing_theta_max:
             return "theta"
         return "q"
-    lo, hi = np.asarray(problem.state_lower), np.asarray(problem.state_upper)
+    lo, hi = problem.flight_box()
     inner = np.delete(run.x, State.Z, axis=1)  # the height's face z = 0 is the ground
     inside = np.all(inner >= np.delete(lo, State.Z)) and np.all(inner <= np.delete(hi, State.Z))
     return None if inside else "box"
 
 
 def lands(run: Rollout, problem: Problem) -> bool:
-    """A touchdown safe by eqs 21/28 whose every state, the touchdown included, is inside the problem's box."""
+    """A touchdown safe by eqs 21/28 whose every state, the touchdown included, is inside the problem's flight box
+    (its state box, the rotor speed down to the verdict's 60 %: :meth:`~autorot.dp.problem.Problem.flight_box`)."""
     return failure_reason(run, problem) is None
 
 
@@ -184,7 +185,7 @@ def repair(
     common = {"greedy_message": _greedy_message(base, problem),
               "greedy_reason": failure_reason(base, problem) or "none",
               "greedy_cost": cost(base), "hold_s": hold * dt}  # fmt: skip
-    box = (np.asarray(problem.state_lower), np.asarray(problem.state_upper))
+    box = problem.flight_box()
     moves = settings.first_moves(problem)
     spacing = max(1, round(settings.branch_spacing_s / dt))
     last = len(base.t) - 1
@@ -287,7 +288,7 @@ class NearMissSearch:
                     math.degrees(abs(x[State.Q]) - problem.landing_q_max))  # fmt: skip
             caps = (self.vz_excess_mps, self.vx_excess_mps, self.theta_excess_deg, self.q_excess_degps)
             return not bool(problem.is_safe_landing(x)) and all(o <= c for o, c in zip(over, caps, strict=True))
-        return bool(run.termination is Termination.LEFT_BOX and x[State.OMEGA] < problem.state_lower[State.OMEGA]
+        return bool(run.termination is Termination.LEFT_BOX and x[State.OMEGA] < problem.flight_box()[0][State.OMEGA]
                     and -x[State.Z] <= self.floor_height_m)  # fmt: skip
 
 
@@ -325,7 +326,7 @@ def near_miss_landings(
     t0 = time.perf_counter()
     moves = search.first_moves(problem)
     hold = max(1, round(search.base.hold_s / dt))
-    box = (np.asarray(problem.state_lower), np.asarray(problem.state_upper))
+    box = problem.flight_box()
     found: list[Rollout | None] = [None] * len(bases)
     pending = [i for i, b in enumerate(bases) if search.is_near_miss(b, problem)]
     count.searched += len(pending)

@@ -40,7 +40,8 @@ model lands at z = 0 and the 6-DOF lands when its lowest gear point does. In the
 (``"track"``) 2 of seed-1 sweep draws 0-79 landed, with the wheel's 30. A state
 outside the value function's box is clamped into it before the call, and counted
 (:attr:`FeedbackResult.clamped_calls`), so that the policy never extrapolates; the rotor speed below the box
-floor is the usual reason, and it fails the verdict anyway.
+floor is the usual reason: the default box ends at 62 %, a reserve above the verdict's 60 % floor
+(:class:`~autorot.dp.problem.Problem`).
 """
 
 from __future__ import annotations

@@ -673,11 +673,11 @@ class Tracker:
 
 @dataclass(frozen=True, kw_only=True)
 class SafeLandingLimits:
-    """Safe-landing criteria: paper eq 28 and |φ| ≤ 10° (spec B), and the rotor never below the planning box.
+    """Safe-landing criteria: paper eq 28 and |φ| ≤ 10° (spec B), and the rotor never below 60 % of Ω_0.
 
-    The rotor floor is the planning problem's state-box floor (60 % of Ω_0, :class:`~autorot.dp.Problem`; a test
-    keeps the two equal): spec B's safe landing is eq 28 with roll alone, and a plan is only valid while the
-    rotor stays inside the box the value function was computed on. The paper's SQP path constraint, 70 %, is
+    The rotor floor is that of planner.md §1's state box (60 %); the default :class:`~autorot.dp.Problem`'s box
+    ends at 62 %, a reserve above it (the greedy policy lets the rotor slip ~1 % below its box's floor; a test
+    keeps the reserve): spec B's safe landing is eq 28 with roll alone. The paper's SQP path constraint, 70 %, is
     reported beside it ("a figure to report, not a demand", issue 8); the README reports the
     closed-loop results at both floors (``SafeLandingLimits(rotor=0.70)``, ``--rotor-floor 70``).
 
@@ -938,7 +938,7 @@ def track(
     extra_time_s : float
         Flight allowed after the trajectory's last time, s, in ``[0, 30]``.
     safe : SafeLandingLimits, optional
-        Touchdown criteria (default: paper eq 28 plus |φ| ≤ 10° and Ω ≥ 60 %, the planning box floor).
+        Touchdown criteria (default: paper eq 28 plus |φ| ≤ 10° and Ω ≥ 60 %).
     model : HelicopterModel, optional
         Built from ``vehicle`` when omitted.
     trim : TrimResult, optional
