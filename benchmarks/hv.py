@@ -115,7 +115,7 @@ def miss(run, problem) -> tuple[str, float]:
 
     x = run.x[-1]
     if run.termination is not Termination.TOUCHDOWN:
-        lo, hi = problem.state_lower, problem.state_upper
+        lo, hi = problem.flight_box()
         bad = int(np.argmax((x < lo) | (x > hi))) if np.any((x < lo) | (x > hi)) else State.Z
         return f"{run.termination.value} {State(bad).name}", float(-x[State.Z])
     over = {"v_z": x[State.VZ] - problem.landing_vz_max, "v_x": abs(x[State.VX]) - problem.landing_vx_max,
@@ -135,7 +135,7 @@ def margins(problem, policy, ref_file: str) -> dict:
     vv, hh = np.meshgrid(ref["speeds_mps"], ref["heights_m"], indexing="ij")
     verdict = np.array(ref["verdicts"]).ravel()
     x, _ = FTDPClassifier(problem=problem, value=policy, delay_s=ref["delay_s"]).entry_states(hh.ravel(), vv.ravel())
-    runs = rollout_batch(x, policy, problem.model, box=(problem.state_lower, problem.state_upper))
+    runs = rollout_batch(x, policy, problem.model, box=problem.flight_box())
     search, rows = NearMissSearch(), {}
     for run, v in zip(runs, verdict, strict=True):
         if problem.is_safe_landing(run.x[-1]) and run.termination.value == "touchdown":

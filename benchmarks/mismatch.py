@@ -12,7 +12,7 @@ flown on the truth model two ways:
 * with ``--replan-rate HZ``, replanning: the planner (``plan``: the greedy plan, repaired where it does not land,
   both on the planning model) from the truth's state at that rate, each plan's controls replayed until the next.
 
-A flight lands when it touches down safely by eqs 21/28 with every state inside the value function's box
+A flight lands when it touches down safely by eqs 21/28 with every state inside the problem's flight box
 (``planning.repair.lands``; the rotor never below 60 %). The feedback flights are greedy only; the replanning
 flights' repairs simulate their continuations on the planning model, which is the mismatch under test. Writes
 benchmarks/results/mismatch.json.
@@ -90,7 +90,7 @@ def replanner(problem: Problem, policy, every: int):
 def flights(x0: np.ndarray, problem: Problem, policy, truth: ModelParams, replan_every: int | None = None
             ) -> dict[str, Rollout]:  # fmt: skip
     """The open-loop, feedback (and, with ``replan_every`` steps, replanning) flights of ``x0`` on ``truth``."""
-    box = (problem.state_lower, problem.state_upper)
+    box = problem.flight_box()
     nominal = plan(x0, problem, policy, repair_with=None).trajectory
     runs = {"open_loop": rollout(x0, replay(nominal.u), truth, box=box),
             "feedback": rollout(x0, policy, truth, box=box)}  # fmt: skip

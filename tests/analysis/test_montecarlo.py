@@ -260,7 +260,7 @@ def test_feedback_flight_is_validated_described_and_flown():
     assert mc.ClosedLoopFlight(planner=planner).describe()["flight"] == "closed_loop_6dof_adrc"
     run = dataclasses.replace(mc.draw_run(mc.SweepConfig(runs=1, seed=5), 0), delay=0.3, speed=20.0, height=50.0)
     out = flight(run)
-    # measured: a safe touchdown 7.0 s after the failure at v_z 1.0, v_xb 2.5 m/s, rotor 62 % (the flight the
+    # measured: a safe touchdown 7.4 s after the failure at v_z 0.7, v_xb 1.7 m/s, rotor 61 % (the flight the
     # test is named for: the value function flies itself to the ground, and safely)
     assert out.index == 0 and out.message.startswith("touchdown") and out.touchdown_t > 0.3
     assert out.cause == expected_cause(out) == "safe" and out.landed_safely

@@ -108,7 +108,7 @@ def test_packaged_value_satisfies_its_own_bellman_equation(rng):
     Read generically: the grid, scheme, search, transform and tolerance come from the file's SolveSpec, so a
     new packaged solve is checked the same way. The file holds the rank-capped train and no greedy controls, so
     the residual includes the TT truncation and a control search without incumbents: allowed 2x the solve's
-    tolerance (measured 1.17e-3 relative RMS against tol 1e-3 on the N = 13, rank-120 file).
+    tolerance (measured 7.2e-4 relative RMS against tol 1e-3 on the N = 13, rank-120 file).
     """
     vf = load_value(PACKAGED_VALUE, PROBLEM)
     spec = vf.spec

@@ -144,9 +144,9 @@ def test_packaged_value_lands_the_paper_cases_it_is_reported_to_land():
 
 
 @pytest.mark.xfail(raises=AssertionError, strict=True,
-                   reason="the packaged (exact, landing-grid) value is pessimistic: it predicts 5084 at case 1 and "
-                   "4759 at 6c where its plans cost 1090 and 961; interpolating between nodes mixes in unlandable "
-                   "neighbours (README, 'The packaged value function and its plans')")  # fmt: skip
+                   reason="the packaged (exact, landing-grid) value is pessimistic: it predicts 5337 at case 1 and "
+                   "4980 at 6c where its plans cost 1172 and 995; interpolating between nodes mixes in unlandable "
+                   "neighbours (docs/planner.md, 'The paper's starts and an envelope of states')")  # fmt: skip
 def test_packaged_value_predicts_the_cost_of_its_own_plans():
     """For an exact value function the cost it predicts at a start is the cost of its greedy plan (up to the
     planner's finer step). Asked of the shipped value on the paper's cases: within a factor of 2."""
