@@ -20,6 +20,7 @@ def _hlines(ax) -> set[float]:
 
 def test_plan_figure_has_the_limits_and_the_controls(case1, tmp_path):
     from autorot.dp import Problem
+    from autorot.dp.problem import VERDICT_ROTOR_FLOOR
     from autorot.plotting import plot_plans
 
     fig = plot_plans([case1], tmp_path / "plan.png", labels=["case 1"])
@@ -29,7 +30,7 @@ def test_plan_figure_has_the_limits_and_the_controls(case1, tmp_path):
     p = Problem()
     assert p.landing_vz_max in _hlines(ax[0])
     assert {p.landing_vx_max, -p.landing_vx_max} <= _hlines(ax[1])
-    assert round(100.0 * p.rotor_speed_range[0], 6) in _hlines(ax[3])  # the 60 % floor
+    assert round(100.0 * VERDICT_ROTOR_FLOOR, 6) in _hlines(ax[3])  # the flight box's 60 % floor, not the box's 62
     # the control panels plot the plan's controls, in degrees, step by step
     for k, a in enumerate(ax[4:]):
         y = a.get_lines()[0].get_ydata()

@@ -122,12 +122,14 @@ def plot_sim6dof(result, path=None, *, title=None):
 
 def _landing_limits(problem=None) -> dict[str, float]:
     """The limits a landing figure draws, from ``problem`` (default ``Problem()``): eq 28's v_z and v_x at
-    touchdown, m/s, and the box's rotor-speed floor, % of the nominal speed."""
+    touchdown, m/s, and the flight box's rotor-speed floor (:meth:`~autorot.dp.problem.Problem.flight_box`: the
+    verdict's 60 %, below the default box's 62 % reserve), % of the nominal speed."""
     from .dp import Problem
+    from .model import State
 
     problem = Problem() if problem is None else problem
-    return {"vz": problem.landing_vz_max, "vx": problem.landing_vx_max,
-            "rotor_pct": 100.0 * problem.rotor_speed_range[0]}  # fmt: skip
+    floor = problem.flight_box()[0][State.OMEGA] / problem.model.vehicle.rotor_speed_nominal
+    return {"vz": problem.landing_vz_max, "vx": problem.landing_vx_max, "rotor_pct": 100.0 * floor}
 
 
 def _floor_line(ax, rotor_pct: float) -> None:
@@ -138,8 +140,8 @@ def plot_plans(results, path=None, *, labels=None, title=None, source=None, prob
     """The paper's Fig. 4 / Fig. 6 layout for one or more planned landings (``PlanResult``), with the controls.
 
     Panels (3 x 2, against time after the engine failure): descent rate and forward speed with eq 28's touchdown
-    limits (dotted), height, rotor speed with the box's rotor-speed floor (dashed; a plan is valid only above it),
-    collective and longitudinal cyclic (the controls held over each 0.05 s step). ``source`` names the value
+    limits (dotted), height, rotor speed with the flight box's rotor-speed floor (dashed; a plan is valid only
+    above it), collective and longitudinal cyclic (the controls held over each 0.05 s step). ``source`` names the value
     function in the default title (e.g. "exact DP value", "FT-DP value"; default: no name); ``problem`` gives the
     limits (default ``Problem()``). Saves atomically when ``path`` is given; returns the figure.
     """
@@ -188,7 +190,7 @@ def plot_compare(comparison, path=None, *, label=None, title=None, source=None, 
 
     Panels (2 x 2, against time after the engine failure): descent rate, forward speed, height and rotor speed.
     Solid: the planner's rollout; dashed: the direct solution's controls flown on the model (its certificate),
-    with the NLP's nodes as dots; dotted: eq 28's touchdown limits; dashed red: the box's rotor-speed floor.
+    with the NLP's nodes as dots; dotted: eq 28's touchdown limits; dashed red: the flight box's rotor-speed floor.
     ``source`` names the value function (default "DP plan"; e.g. "FT-DP plan" for an FT-DP value). Saves
     atomically (:func:`save_figure`) when ``path`` is given; returns the figure.
     """
