@@ -56,7 +56,7 @@ import numba
 import numpy as np
 
 from .._files import atomic_path
-from ..dp.problem import Problem
+from ..dp.problem import VERDICT_ROTOR_FLOOR, Problem
 from ..ft import FunctionTrain
 from ..planning import Trajectory
 from ..planning.policy import ValuePolicy
@@ -736,7 +736,7 @@ class LandabilityCheck:
     """
 
     problem: Problem = field(default_factory=Problem)
-    rotor_floor: float = 0.60
+    rotor_floor: float = VERDICT_ROTOR_FLOOR
     rotor_margin: float = 0.01
     intervals: int = 40
     max_iterations: int = 1000
