@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from autorot.dp import Problem
+from autorot.dp.problem import VERDICT_ROTOR_FLOOR
 from autorot.io import PACKAGED_VALUE, load_value
 from autorot.planning.cases import case_state
 from autorot.sim6dof import State, initial_state, lowest_wheel_height
@@ -43,7 +44,7 @@ def policy(problem):
 
 def test_the_planning_box_keeps_a_rotor_reserve_above_the_verdicts_floor(problem):
     floor = problem.state_lower[5] / problem.model.vehicle.rotor_speed_nominal
-    assert SafeLandingLimits().rotor == 0.60  # planner.md §1
+    assert SafeLandingLimits().rotor == VERDICT_ROTOR_FLOOR == 0.60  # planner.md §1
     assert floor == pytest.approx(0.62, rel=1e-12)  # Problem's docstring: the slip below the box floor is ~1 %
 
 

@@ -130,7 +130,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dp.problem import VERDICT_ROTOR_FLOOR
 from ..model import State as State3
 from ..model._params import TOUCHDOWN_OPTIONS
 from ..planning import Trajectory
@@ -698,7 +697,7 @@ class SafeLandingLimits:
     vx: float = 3.0
     theta: float = math.radians(12.0)
     phi: float = math.radians(10.0)
-    rotor: float = VERDICT_ROTOR_FLOOR
+    rotor: float = 0.60  # autorot.dp.problem.VERDICT_ROTOR_FLOOR (tracking does not import dp; a test keeps them equal)
 
     def __post_init__(self) -> None:
         for name in ("vz", "vx", "theta", "phi", "rotor"):
