@@ -195,14 +195,8 @@ def _apply_core_left(pts: _Points, k: int, core: FloatArray, left: FloatArray) -
 
 
 def _apply_core_right(pts: _Points, k: int, core: FloatArray, right: FloatArray) -> FloatArray:
-    """``S_k(x) (r1, r2) @ right (B, r2)`` per point."""
-    out = np.empty((pts.n, core.shape[0]))
-    t = pts.t[:, k]
-    for j, rows in enumerate(pts.groups[k]):
-        if rows.size:
-            rr = right[rows]
-            out[rows] = (1.0 - t[rows, None]) * (rr @ core[:, j, :].T) + t[rows, None] * (rr @ core[:, j + 1, :].T)
-    return out
+    """``S_k(x) (r1, r2) @ right (B, r2)`` per point: :func:`_apply_core_left` of the transposed core."""
+    return _apply_core_left(pts, k, core.transpose(2, 1, 0), right)
 
 
 def _interfaces(cores: list[FloatArray], pts: _Points) -> tuple[list[FloatArray], list[FloatArray]]:
