@@ -22,6 +22,7 @@ from autorot.sim6dof import State, earth_velocity, euler_angles
 from autorot.sim6dof.rigid_body import quat_from_euler
 from autorot.tracking._gains import default_gains_path
 from autorot.tracking.tracker import (
+    _CHANNEL_SIGN,
     Measurement,
     Reference,
     SafeLandingLimits,
@@ -29,6 +30,7 @@ from autorot.tracking.tracker import (
     TrackerError,
     TrackerGains,
     TrackerMode,
+    _window_average,
     body_velocity_rotation,
     constant_velocity_trajectory,
     load_gains,
@@ -156,6 +158,42 @@ def test_forward_speed_envelope_caps_the_vx_reference_only_when_enabled():
     high = _level_measurement(60.0)
     _, _, log = trk.step(trk.initial_state(high), ref, high)
     assert log.v_ref[0] == pytest.approx(20.0)  # far above the ground the cap does not bind
+
+
+def test_feedforward_adds_the_plans_pitch_and_collective_change_and_the_eso_is_told():
+    g = dataclasses.replace(load_gains(), pitch_feedforward=0.5, collective_feedforward=1.0)
+    trk = Tracker(gains=g, u_trim=U_TRIM)
+    m = _level_measurement(100.0)
+    d_theta, d_coll = math.radians(6.0), math.radians(4.0)
+
+    def ref(tau):  # on the aircraft's own velocity; the plan's pitch and collective moved since tau = 0
+        moved = tau > 0.0
+        return Reference(x=20.0 * tau, z=-100.0, vx=20.0, vz=0.0, theta=d_theta if moved else 0.0,
+                         collective=d_coll if moved else 0.0)  # fmt: skip
+
+    s0 = trk.initial_state(m)
+    s, u, log = trk.step(s0, ref, m)  # tau = 0: nothing to add yet
+    assert np.allclose(u, U_TRIM, atol=1e-9) and s.plan0 == ref(0.0)
+    s, u, log = trk.step(s, ref, m)
+    assert s.feedforward[0, 0] == pytest.approx(0.5 * d_theta)
+    assert log.attitude_ref[1] == pytest.approx(s.command[0, 0] + 0.5 * d_theta)
+    assert u[0] == pytest.approx(s.command[2, 0] + d_coll)  # collective (Control.COLLECTIVE = 0)
+    # the feedforward's rates (0 here) are the ESO's input: the observer saw no control it did not apply
+    assert np.allclose(s.adrc.u, _CHANNEL_SIGN * (s.command[:, 1] - s0.command[:, 1]) / trk.h)
+    off = Tracker(gains=load_gains(), u_trim=U_TRIM)
+    s_off, u_off, _ = off.step(off.initial_state(m), ref, m)
+    s_off, u_off, _ = off.step(s_off, ref, m)
+    assert np.all(s_off.feedforward == 0.0) and np.allclose(u_off, U_TRIM, atol=1e-9)  # the packaged set: off
+
+
+def test_collective_window_average_is_the_mean_of_the_held_signal():
+    t = np.array([0.0, 0.05, 0.1, 0.15, 0.2])
+    held = np.array([1.0, 3.0, -1.0, 2.0])
+    value, rate = _window_average(t, held, 0.1, 0.1)  # [0.05, 0.15]: halves of 3 and -1
+    assert value == pytest.approx(1.0) and rate == pytest.approx((2.0 - 3.0) / 0.1)
+    fine = np.linspace(0.1 - 0.15, 0.1 + 0.15, 300001)  # held beyond the ends, as the reference is
+    idx = np.clip(np.searchsorted(t, fine, side="right") - 1, 0, held.size - 1)
+    assert _window_average(t, held, 0.1, 0.3)[0] == pytest.approx(np.mean(held[idx]), abs=1e-4)
 
 
 # The S-58's wheel points in body axes (x forward, z down), m: the 6-DOF model's gear (vehicle file).

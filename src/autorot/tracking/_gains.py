@@ -299,6 +299,12 @@ class TrackerGains:
         Bounds of ``dτ/dt``.
     k_y : float
         Lateral factor: lateral-velocity correction per metre of cross-track error, 1/s (``>= 0``).
+    pitch_feedforward : float
+        Scale on the plan's pitch attitude change (and pitch rate) added to the v_xb channel's pitch command
+        while tracking (0: off, the ADRC alone; 1: the plan's whole change); the ESO is told it.
+    collective_feedforward : float
+        The same for the plan's collective (averaged over ``tracker.COLLECTIVE_WINDOW_S``), added to the v_zb
+        channel's collective.
     vxb, vyb, vzb : ChannelGains
         ADRC channels (their outputs: pitch and roll attitude references, collective).
     roll, pitch, yaw : AxisGains
@@ -316,6 +322,8 @@ class TrackerGains:
     clock_rate_min: float = field(metadata=_u("1", lo_open=False, hi=1.0))
     clock_rate_max: float = field(metadata=_u("1", lo=1.0, lo_open=False, hi=10.0))
     k_y: float = field(metadata=_u("1/s", lo_open=False))
+    pitch_feedforward: float = field(metadata=_u("1", lo_open=False, hi=2.0))
+    collective_feedforward: float = field(metadata=_u("1", lo_open=False, hi=2.0))
     vxb: ChannelGains
     vyb: ChannelGains
     vzb: ChannelGains

@@ -283,6 +283,10 @@ class Reference(NamedTuple):
     z: float  #: height coordinate, m (z = −height, down positive)
     vx: float  #: forward velocity, m/s
     vz: float  #: descent rate, m/s (down positive)
+    theta: float = 0.0  #: planned pitch attitude, rad (the pitch feedforward's)
+    q: float = 0.0  #: planned pitch rate, rad/s
+    collective: float = 0.0  #: planned collective, averaged over COLLECTIVE_WINDOW_S, rad (the feedforward's)
+    collective_rate: float = 0.0  #: its rate, rad/s
 
 
 def sample_reference(trajectory: Trajectory, t: float) -> Reference:
@@ -307,7 +311,31 @@ def sample_reference(trajectory: Trajectory, t: float) -> Reference:
     x = float(pos[0])
     if t > t1:  # past the end: hold the final velocity, keep the horizontal distance consistent
         x += float(vel[0]) * (t - t1)
-    return Reference(x=x, z=float(pos[1]), vx=float(vel[0]), vz=float(vel[1]))
+    tt = np.asarray(trajectory.t, dtype=float)
+    theta = float(np.interp(tc, tt, trajectory.x[:, State3.THETA]))
+    q = float(np.interp(tc, tt, trajectory.x[:, State3.Q])) if t <= t1 else 0.0
+    coll, coll_rate = _window_average(tt, trajectory.u[:, 0], tc, COLLECTIVE_WINDOW_S)
+    return Reference(x=x, z=float(pos[1]), vx=float(vel[0]), vz=float(vel[1]), theta=theta, q=q, collective=coll,
+                     collective_rate=coll_rate)  # fmt: skip
+
+
+def _window_average(t: FloatArray, held: FloatArray, tc: float, window: float) -> tuple[float, float]:
+    """Mean of the piecewise-constant ``held`` (``held[i]`` over ``[t[i], t[i+1])``, the ends held beyond) over
+    ``[tc - window/2, tc + window/2]``, and its rate of change: (value, rate)."""
+    a, b = tc - 0.5 * window, tc + 0.5 * window
+    integral = np.concatenate([[0.0], np.cumsum(held * np.diff(t))])
+
+    def cum(s: float) -> float:  # integral of the held signal from t[0] to s, extended by the end values
+        if s <= t[0]:
+            return (s - t[0]) * held[0]
+        if s >= t[-1]:
+            return integral[-1] + (s - t[-1]) * held[-1]
+        return float(np.interp(s, t, integral))
+
+    def at(s: float) -> float:
+        return float(held[min(max(int(np.searchsorted(t, s, side="right")) - 1, 0), held.size - 1)])
+
+    return (cum(b) - cum(a)) / window, (at(b) - at(a)) / window
 
 
 class Measurement(NamedTuple):
@@ -366,6 +394,9 @@ class TrackerState(NamedTuple):
     kinematic: FloatArray  #: (3,) integral of the kinematic term -omega x v_b, m/s
     clock: float  #: reference time tau, s
     mode: TrackerMode
+    #: (3, 2) feedforward added to the commands (θ_ref, φ_ref, collective) and their rates, rad, rad/s
+    feedforward: FloatArray = np.zeros((3, 2))
+    plan0: Reference | None = None  #: the plan at tau = 0 (the feedforward is the change from it)
 
 
 class StepLog(NamedTuple):
@@ -382,6 +413,7 @@ class StepLog(NamedTuple):
 
 # Rows of TrackerState.command and the sign that makes each channel's |b0| positive:
 # v_xb' ~ -g theta, v_yb' ~ +g phi, v_zb' ~ Z_theta0 collective with Z_theta0 < 0 (more collective climbs).
+COLLECTIVE_WINDOW_S = 0.3  # s, the plan's collective averaged over this for its feedforward
 _CMD_THETA, _CMD_PHI, _CMD_COLLECTIVE = 0, 1, 2
 _CHANNEL_SIGN = np.array([-1.0, 1.0, -1.0])
 
@@ -565,6 +597,27 @@ class Tracker:
         new_rate = np.where(clipped != new_value, (clipped - value) / h, new_rate)
         return np.stack([clipped, new_rate], axis=-1)
 
+    def _feedforward(self, ref: Reference, plan0: Reference, command: FloatArray, mode: TrackerMode,
+                     theta_max: float, collective_max: float) -> FloatArray:  # fmt: skip
+        """What is added to the commands (rows θ_ref, φ_ref, collective; columns value, rate) while tracking:
+        ``pitch_feedforward`` times the plan's pitch change since tau = 0 (and its pitch rate),
+        ``collective_feedforward`` times its collective change (window-averaged); cut where a sum would pass
+        its limit."""
+        g = self.gains
+        out = np.zeros((3, 2))
+        if mode is not TrackerMode.TRACKING:
+            return out
+        lim = g.limits
+        rows = ((_CMD_THETA, g.pitch_feedforward, ref.theta - plan0.theta, ref.q, -theta_max, theta_max),
+                (_CMD_COLLECTIVE, g.collective_feedforward, ref.collective - plan0.collective, ref.collective_rate,
+                 lim.collective_min, collective_max))  # fmt: skip
+        for row, k, value, rate, lo, hi in rows:
+            if k <= 0.0:
+                continue
+            total = min(max(command[row, 0] + k * value, lo), hi)
+            out[row] = total - command[row, 0], (k * rate if total == command[row, 0] + k * value else 0.0)
+        return out
+
     def step(
         self, state: TrackerState, reference_at: Callable[[float], Reference], m: Measurement
     ) -> tuple[TrackerState, FloatArray, StepLog]:
@@ -588,14 +641,20 @@ class Tracker:
         mode = state.mode
         adrc_state = state.adrc
         ref_td = state.ref_td
+        base_command = state.command
         if mode is TrackerMode.TRACKING and m.height <= sl.reset_height:
             # paper sec. 5.2: reset to the slow-landing mode; the vertical reference TD restarts on the
             # measured body velocity (bumpless), the observers keep their estimates
             mode = TrackerMode.SLOW_LANDING
             ref_td = ref_td.copy()
             ref_td[2] = (m.v_earth[2], 0.0)  # (the trajectory frame shares the earth's vertical)
+            # the pitch feedforward is folded into the command, which the slow-landing mode then levels
+            base_command = base_command.copy()
+            base_command += state.feedforward
+            state = state._replace(command=base_command, feedforward=np.zeros((3, 2)))
 
         ref = reference_at(state.clock)
+        plan0 = state.plan0 if state.plan0 is not None else reference_at(0.0)
         clock = state.clock + h
         if mode is TrackerMode.TRACKING:
             # reference clock synchronised with height: it runs slower while the aircraft is above the
@@ -628,13 +687,15 @@ class Tracker:
         kin = state.kinematic + h * np.cross(m.v_body, m.rates)  # s' = -omega x v = v x omega
         adrc_state, u = self.adrc.step(adrc_state, vb_ref - kin, m.v_body - kin)  # eqs 23-25
         theta_max = min(self.theta_limit(m.height), self.tail_pitch_limit(m.track_height, float(m.v_earth[2])))
-        command = self._integrate_commands(state.command, _CHANNEL_SIGN * u, mode, theta_max,
-                                           self.collective_limit(m.rotor, m.height))  # fmt: skip
-        # the ESO must integrate the acceleration actually applied (limits, slow-landing override)
-        applied = _CHANNEL_SIGN * (command[:, 1] - state.command[:, 1]) / h
+        collective_max = self.collective_limit(m.rotor, m.height)
+        command = self._integrate_commands(state.command, _CHANNEL_SIGN * u, mode, theta_max, collective_max)
+        feedforward = self._feedforward(ref, plan0, command, mode, theta_max, collective_max)
+        # the ESO must integrate the acceleration actually applied (limits, slow-landing override, feedforward)
+        rate, rate_before = command[:, 1] + feedforward[:, 1], state.command[:, 1] + state.feedforward[:, 1]
+        applied = _CHANNEL_SIGN * (rate - rate_before) / h
         adrc_state = adrc_state._replace(u=applied)
 
-        theta_ref, q_ref = command[_CMD_THETA]
+        theta_ref, q_ref = command[_CMD_THETA] + feedforward[_CMD_THETA]
         phi_ref, p_ref = command[_CMD_PHI]
         # inner loop: PI on the attitude error, damping on the rate error, per axis (Table 5 form)
         err = np.array([phi_ref - phi, theta_ref - theta, -dpsi])
@@ -653,16 +714,15 @@ class Tracker:
             if out[k] != raw:  # anti-windup: do not integrate into the limit
                 integral[k] = state.integral[k]
         controls = np.empty(4)
-        controls[Control.COLLECTIVE] = command[_CMD_COLLECTIVE, 0]
+        controls[Control.COLLECTIVE] = command[_CMD_COLLECTIVE, 0] + feedforward[_CMD_COLLECTIVE, 0]
         controls[Control.LATERAL_CYCLIC] = out[0]
         controls[Control.LONGITUDINAL_CYCLIC] = out[1]
         controls[Control.PEDAL] = out[2]
-        new_state = TrackerState(
-            ref_td=ref_td, adrc=adrc_state, command=command, integral=integral, kinematic=kin, clock=clock, mode=mode
-        )
+        new_state = TrackerState(ref_td=ref_td, adrc=adrc_state, command=command, integral=integral, kinematic=kin,
+                                 clock=clock, mode=mode, feedforward=feedforward, plan0=plan0)  # fmt: skip
         log = StepLog(mode=mode, clock=state.clock, reference=ref, v_ref=v_ref, vb_ref=vb_ref,
                       attitude_ref=np.array([phi_ref, theta_ref, self.psi0]),
-                      collective=float(command[_CMD_COLLECTIVE, 0]))  # fmt: skip
+                      collective=float(controls[Control.COLLECTIVE]))  # fmt: skip
         return new_state, controls, log
 
 
