@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from .. import _jitcache
 from ..ft import FunctionTrain
 from ..model import COMPILED_SOURCES as _MODEL_SOURCES
-from ..model.longitudinal import control_scale, derivative_into, state_scale
+from ..model.longitudinal import control_scale, derivative_from_into, derivative_into, state_scale
 from .bellman import ControlSearch
 from .mca import exit_faces
 from .problem import (
@@ -63,7 +63,8 @@ _I_EXCEEDANCE, _I_FACES, _I_HEUN, _I_LOG, _I_COARSE, _I_ZOOMS, _I_STARTS = 0, 1,
 _I_FACE_DIM, _I_FACE_SIDE = 7, 8  # the absorbing face (semilag.absorbing_face); side 0: none
 _I_EXITS = 9  # 12 flags, 2 k + (0: upper, 1: lower face of dimension k): the exits (mca.exit_faces)
 _I_DENSE = 21  # 1: the value's arrays are a dense tensor of node values (see CompiledSLPolicy), 0: a train
-_N_INT = 22
+_I_COLD_INFLOW = 22  # 1: every drift solves the thrust balance cold (the reference path), 0: warm-started
+_N_INT = 23
 _FACES_CODE = {"absorbing": 0, "clamped": 1, "soft": 2}
 
 # how many node values a dense read may take (8 bytes each: 134 MB)
@@ -148,15 +149,21 @@ def _raise_for(status: NDArray[np.int64]) -> None:
 # compiled kernels
 # ----------------------------------------------------------------------------------------------------------
 @numba.njit(**_JIT)
-def _drift(xn, u0, u1, p, f, out):  # pragma: no cover - compiled
-    """``Problem.drift``: eq 8 in eq 18 units (x / s -> rhs -> * s); returns True if the inflow solve failed."""
+def _drift(xn, u0, u1, p, f, out, tau_start, f_start, cold):  # pragma: no cover - compiled
+    """``Problem.drift``: eq 8 in eq 18 units (x / s -> rhs -> * s), the thrust balance warm-started from
+    (``tau_start``, ``f_start``) (``derivative_from_into``; NaN: none) or, with ``cold``, solved cold
+    (``derivative_into``, the reference). Returns (True if the inflow solve failed, tau, f_momentum)."""
     s = f[_XSCALE : _XSCALE + 6]
     for k in range(6):
-        out[k] = xn[k] / s[k]  # the SI state, in place: derivative_into reads it all before it writes
-    bad = derivative_into(out, u0 / f[_USCALE], u1 / f[_USCALE + 1], p, out)
+        out[k] = xn[k] / s[k]  # the SI state, in place: the derivative reads it all before it writes
+    c0, c1 = u0 / f[_USCALE], u1 / f[_USCALE + 1]
+    if cold:
+        bad, tau, f_mom = derivative_into(out, c0, c1, p, out), np.nan, -1.0
+    else:
+        bad, tau, f_mom = derivative_from_into(out, c0, c1, p, out, tau_start, f_start)
     for k in range(6):
         out[k] *= s[k]
-    return bad
+    return bad, tau, f_mom
 
 
 @numba.njit(**_JIT)
@@ -229,9 +236,12 @@ def _dense_value(pt, nodes, node_start, values, strides, frac):  # pragma: no co
 @numba.njit(**_JIT)
 def _step(x, u0, u1, p, f, i, w):  # pragma: no cover - compiled
     """``sl_step`` for one state and control: the end of the step into ``w[3, :6]``; returns (event, duration,
-    status bits). ``w`` is scratch (rows: b0, b1, predictor, end)."""
+    status bits). ``w`` is scratch (rows: b0, b1, predictor, end). Heun's predictor stage warm-starts its thrust
+    balance from the first stage's solution at the same control (``_drift``)."""
     b0, b1, pred, xe = w[0, :6], w[1, :6], w[2, :6], w[3, :6]
-    bad = _BAD_INFLOW if _drift(x, u0, u1, p, f, b0) else 0
+    cold = i[_I_COLD_INFLOW] != 0
+    failed, tau, f_mom = _drift(x, u0, u1, p, f, b0, np.nan, -1.0, cold)
+    bad = _BAD_INFLOW if failed else 0
     lower, upper = f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6]
     dim, side = i[_I_FACE_DIM], i[_I_FACE_SIDE]
     # semilag._step_length: shorter steps near the absorbing face (the ground)
@@ -245,7 +255,7 @@ def _step(x, u0, u1, p, f, i, w):  # pragma: no cover - compiled
     if i[_I_HEUN]:
         for k in range(6):
             pred[k] = np.minimum(np.maximum(x[k] + dt * b0[k], lower[k]), upper[k])
-        if _drift(pred, u0, u1, p, f, b1):
+        if _drift(pred, u0, u1, p, f, b1, tau, f_mom, cold)[0]:
             bad |= _BAD_INFLOW
         for k in range(6):
             xe[k] = x[k] + 0.5 * dt * (b0[k] + b1[k])

@@ -26,6 +26,10 @@ MOMENTUM_TOL = 1e-14  # relative step at which the momentum Newton iteration sto
 TAU_TOL = 1e-12  # m/s, bracket width at which the thrust-balance iteration stops
 TAU_FLOOR = 1e-9  # m/s: |nu_h| below this is zero thrust (no induced velocity)
 NEWTON_TOL = 1e-13  # relative Newton step at which the thrust-balance Newton iteration stops
+# the ellipse metric's margin about the blend band [1, 1 + 2 width] where a warm-started root is re-solved cold:
+# the roots of the 98 balances with three roots among 1e6 random box states lie at metrics 0.9990 ... 1.1544
+# (width 0.05), within 0.0011 below and 0.055 above the band (tests/model/test_inflow_warm.py)
+MULTI_ROOT_MARGIN = 0.1
 
 
 @numba.njit(cache=True)
@@ -131,8 +135,25 @@ def _momentum_root_slopes(f, vc, vx):
 
 
 @numba.njit(cache=True)
+def thrust_lam_slope(theta0, theta1s, mu, p):
+    """d C_T / d lam of eq 13, a constant of the control and the advance ratio (C_T is linear in lam)."""
+    return thrust_coefficient(theta0, theta1s, mu, 1.0, p) - thrust_coefficient(theta0, theta1s, mu, 0.0, p)
+
+
+@numba.njit(cache=True)
 def _balance_slope(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start):
-    """:func:`_balance` at tau != 0 with its derivative: (residual, d residual / d tau, f_I, f_momentum).
+    """:func:`_balance` at tau != 0 with its derivative: (residual, d residual / d tau, f_I, f_momentum)."""
+    ct_lam = thrust_lam_slope(theta0, theta1s, u / omega_r, p)
+    r, dr, f_i, f_mom, _, _, _, _, _ = _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p,
+                                                            f_start, ct_lam)  # fmt: skip
+    return r, dr, f_i, f_mom
+
+
+@numba.njit(cache=True)
+def _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start, ct_lam):
+    """:func:`_balance_slope` given ``ct_lam`` (:func:`thrust_lam_slope`), with what a next iterate's momentum
+    start needs: (residual, d residual / d tau, f_I, f_momentum, d f_I / d tau, vc, vx, d f_mom / d vc,
+    d f_mom / d vx); the momentum slopes are 0 where momentum theory has no weight (f_momentum = -1).
 
     The chain rule through vc = -w/tau, vx = |u|/|tau|: the VRS fit and the blend weight differentiated in
     closed form, the momentum root by the implicit function theorem, C_T through lam (C_T is linear in lam).
@@ -146,7 +167,7 @@ def _balance_slope(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start):
     f_vrs = vrs_inflow_ratio(vc, vx)
     gv_c, gv_x = vrs_inflow_slopes(vc, vx)
     dfi = (1.0 - s) * (gv_c * dvc + gv_x * dvx)
-    f_mom = -1.0
+    f_mom, gm_c, gm_x = -1.0, 0.0, 0.0
     if s > 0.0:
         f_mom, _ = momentum_inflow_ratio_from(vc, vx, f_start)
         gm_c, gm_x = _momentum_root_slopes(f_mom, vc, vx)
@@ -154,10 +175,8 @@ def _balance_slope(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start):
         dfi += s * (gm_c * dvc + gm_x * dvx) + ds * (f_mom - f_vrs)
     f_i = blended_inflow_ratio(f_mom, vc, vx, bw)
     r = thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p)
-    mu = u / omega_r
-    dct_dlam = thrust_coefficient(theta0, theta1s, mu, 1.0, p) - thrust_coefficient(theta0, theta1s, mu, 0.0, p)
     dlam = kappa_fg * (f_i + tau * dfi) / omega_r
-    return r, 4.0 * at / (omega_r * omega_r) - dct_dlam * dlam, f_i, f_mom
+    return r, 4.0 * at / (omega_r * omega_r) - ct_lam * dlam, f_i, f_mom, dfi, vc, vx, gm_c, gm_x
 
 
 @numba.njit(cache=True)
@@ -264,3 +283,114 @@ def solve_hover_inflow_bracketed(u, w, theta0, theta1s, omega_r, kappa_fg, p):
                 rb *= 0.5
             side = 1
     return c, fc_i, MAX_ITERATIONS + 1
+
+
+@numba.njit(cache=True)
+def _momentum_start(f_mom, gm_c, gm_x, vc, vx, vc_new, vx_new):
+    """The momentum root at the flow (vc_new, vx_new) to first order from the root ``f_mom`` at (vc, vx) and its
+    slopes (:func:`_momentum_root_slopes`); -1 (no start) where there was no root."""
+    if f_mom <= 0.0:
+        return -1.0
+    return f_mom + gm_c * (vc_new - vc) + gm_x * (vx_new - vx)
+
+
+@numba.njit(cache=True)
+def _last_newton_step(step, last, scale):
+    """Whether the Newton step ``step`` after one of size ``last`` leaves an error below NEWTON_TOL ``scale``.
+
+    In Newton's quadratic regime the error after a step is ~K step^2, with K = |step|/last^2 measured from the
+    two steps. The regime is taken to hold when the last step was already small (<= 1e-3 ``scale``) and the
+    step contracted at least 100-fold; the estimate is taken 100 times larger, a margin for K varying between
+    the iterates (the blend weight is only C^1). ``last`` is inf after a bisection or a doubling (no estimate).
+    """
+    a = abs(step)
+    return last <= 1e-3 * scale and a <= 0.01 * last and 100.0 * a * a * a <= NEWTON_TOL * scale * last * last
+
+
+@numba.njit(cache=True)
+def solve_hover_inflow_from(u, w, theta0, theta1s, omega_r, kappa_fg, p, tau_start, f_start):
+    """:func:`solve_hover_inflow` warm-started from ``tau_start`` (m/s) and the momentum root ``f_start`` of a
+    nearby solution (NaN and -1: none); returns (tau, f_I, f_momentum, iterations), f_momentum -1 where the
+    fallback solved it or momentum theory has no weight.
+
+    The root has the sign opposite to the residual r0 at tau = 0. The iteration starts at ``tau_start`` if it
+    has that sign (and |tau_start| >= TAU_FLOOR), else at the cold bracket's first end
+    sqrt((Omega R)^2 |r0|/2) (:func:`_bracket`). It keeps the bracket [a, b] established by the residuals'
+    signs: a, the iterate nearest the root with the residual of r0's sign (from a = 0), and b, one with the
+    other sign once there is one. Each iterate takes the Newton step with the analytic derivative
+    (:func:`_balance_with_slopes`, ``ct_lam`` computed once per solve); a step leaving (a, b) is replaced by
+    bisection, and, before there is a b, a step that does not move away from zero by doubling a (at most 30
+    times). Each momentum root is warm-started from the previous iterate's, carried to first order along its
+    slopes (:func:`_momentum_start`). The exits are :func:`solve_hover_inflow`'s; an iterate with
+    |tau| < TAU_FLOOR, more than 30 doublings or MAX_ITERATIONS iterations hand over to
+    :func:`solve_hover_inflow` (the cold solve).
+
+    Where the balance has one root on the side of r0's sign, every bracket holds it and this is the cold solve's
+    root (to ~1e-12 m/s) whatever the start. Where it has three (a thin band at the vortex-ring blend's edge,
+    ~5 in 1e5 random states of the box), the root returned may depend on the start.
+    """
+    r0 = thrust_balance_residual(0.0, 0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)  # _balance at tau = 0
+    if r0 == 0.0:
+        return 0.0, 0.0, -1.0, 0
+    direction = -1.0 if r0 > 0.0 else 1.0
+    if direction * tau_start >= TAU_FLOOR:  # False for NaN
+        tau, f_s = tau_start, f_start
+    else:
+        tau, f_s = direction * max(omega_r * np.sqrt(0.5 * abs(r0)), 1e-3), -1.0  # _bracket's first end
+    tau, f_i, f_mom, it = _newton_from(tau, f_s, r0, u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    if it > MAX_ITERATIONS or _near_blend_band(tau, u, w, p[Param.BLEND_WIDTH]):
+        return _solve_hover_inflow_fallback(u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    return tau, f_i, f_mom, it
+
+
+@numba.njit(cache=True)
+def _near_blend_band(tau, u, w, blend_width):
+    """Whether the flow at tau lies within MULTI_ROOT_MARGIN of the blend band, where the balance can have three
+    roots (the warm-started solve hands such roots to the cold one)."""
+    metric = vrs_metric(-w / tau, abs(u) / abs(tau))
+    return 1.0 - MULTI_ROOT_MARGIN <= metric <= 1.0 + 2.0 * blend_width + MULTI_ROOT_MARGIN
+
+
+@numba.njit(cache=True)
+def _solve_hover_inflow_fallback(u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """:func:`solve_hover_inflow` in :func:`solve_hover_inflow_from`'s return layout (no momentum root)."""
+    tau, f_i, it = solve_hover_inflow(u, w, theta0, theta1s, omega_r, kappa_fg, p)
+    return tau, f_i, -1.0, it
+
+
+@numba.njit(cache=True)
+def _newton_from(tau, f_s, r0, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """The iteration of :func:`solve_hover_inflow_from` from ``tau`` (the sign of the root) and the momentum
+    start ``f_s``; ``r0`` the residual at tau = 0. Iterations MAX_ITERATIONS + 1: it gave up."""
+    direction = -1.0 if r0 > 0.0 else 1.0
+    ct_lam = thrust_lam_slope(theta0, theta1s, u / omega_r, p)
+    a, ra, b, bounded, grow, last = 0.0, r0, 0.0, False, 0, np.inf
+    for it in range(MAX_ITERATIONS):
+        r, dr, f_i, f_mom, dfi, vc, vx, gm_c, gm_x = _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r,
+                                                                         kappa_fg, p, f_s, ct_lam)  # fmt: skip
+        if r == 0.0:
+            return tau, f_i, f_mom, it + 1
+        if r * ra > 0.0:
+            a = tau
+        else:
+            b, bounded = tau, True
+        step = r / dr if dr != 0.0 else np.nan
+        scale = 1.0 + abs(tau)
+        if abs(step) <= NEWTON_TOL * scale or (bounded and abs(b - a) <= TAU_TOL * scale):
+            return tau, f_i, f_mom, it + 1
+        new = tau - step
+        if _last_newton_step(step, last, scale) and (not bounded or min(a, b) < new < max(a, b)):
+            return new, f_i - dfi * step, f_mom, it + 1
+        last = abs(step)
+        if bounded:
+            if not (min(a, b) < new < max(a, b)):
+                new, last = 0.5 * (a + b), np.inf
+        elif not (direction * (new - a) > 0.0):
+            new, grow, last = 2.0 * a, grow + 1, np.inf
+            if grow > 30:
+                break
+        if abs(new) < TAU_FLOOR:
+            break
+        f_s = _momentum_start(f_mom, gm_c, gm_x, vc, vx, -w / new, abs(u) / abs(new))
+        tau = new
+    return np.nan, np.nan, -1.0, MAX_ITERATIONS + 1

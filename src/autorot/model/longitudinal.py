@@ -29,7 +29,7 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from ._inflow import MAX_ITERATIONS, momentum_inflow_ratio, solve_hover_inflow
+from ._inflow import MAX_ITERATIONS, momentum_inflow_ratio, solve_hover_inflow, solve_hover_inflow_from
 from ._params import ModelParams, Param
 from .rotor import (
     coning,
@@ -257,13 +257,37 @@ def _solve_batch(x, u, p, nu_out, it_out):
 
 
 @numba.njit(cache=True)
-def derivative_into(x, u0, u1, p, out):
-    """Eq 8 at one SI state ``x`` (6,) and control (u0, u1) into ``out`` (6,); True if the inflow solve failed."""
-    nu_m, it = ideal_induced_velocity(x[0], x[1], x[2], x[3], x[5], u0, u1, p)
+def derivative_given_inflow_into(x, u0, u1, nu_m, p, out):
+    """:func:`derivatives_given_inflow` at one SI state ``x`` (6,) into ``out`` (6,) (which may be ``x``)."""
     d = derivatives_given_inflow(x[0], x[1], x[2], x[3], x[4], x[5], u0, u1, nu_m, p)
     for k in range(6):
         out[k] = d[k]
+
+
+@numba.njit(cache=True)
+def derivative_into(x, u0, u1, p, out):
+    """Eq 8 at one SI state ``x`` (6,) and control (u0, u1) into ``out`` (6,); True if the inflow solve failed.
+
+    The cold solve (:func:`~autorot.model._inflow.solve_hover_inflow`): what :func:`rhs` and :func:`rk4` use.
+    """
+    nu_m, it = ideal_induced_velocity(x[0], x[1], x[2], x[3], x[5], u0, u1, p)
+    derivative_given_inflow_into(x, u0, u1, nu_m, p, out)
     return it > MAX_ITERATIONS
+
+
+@numba.njit(cache=True)
+def derivative_from_into(x, u0, u1, p, out, tau_start, f_start):
+    """:func:`derivative_into` with the thrust balance warm-started from a nearby solution: ``tau_start`` (m/s)
+    and the momentum root ``f_start`` (NaN and -1: none; :func:`~autorot.model._inflow.solve_hover_inflow_from`).
+
+    Returns (failed, tau, f_momentum): this solve's, to warm-start the next. The root is the cold solve's to
+    ~1e-12 m/s wherever the balance has one; the bits of the derivative may differ from :func:`derivative_into`'s
+    in the last digits.
+    """
+    uu, ww, omega_r, kappa_fg = induced_velocity_inputs(x[0], x[1], x[2], x[3], x[5], p)
+    tau, f_i, f_mom, it = solve_hover_inflow_from(uu, ww, u0, u1, omega_r, kappa_fg, p, tau_start, f_start)
+    derivative_given_inflow_into(x, u0, u1, tau * f_i, p, out)
+    return it > MAX_ITERATIONS, tau, f_mom
 
 
 @numba.njit(cache=True)
