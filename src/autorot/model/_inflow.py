@@ -27,8 +27,8 @@ TAU_TOL = 1e-12  # m/s, bracket width at which the thrust-balance iteration stop
 TAU_FLOOR = 1e-9  # m/s: |nu_h| below this is zero thrust (no induced velocity)
 NEWTON_TOL = 1e-13  # relative Newton step at which the thrust-balance Newton iteration stops
 # the ellipse metric's margin about the blend band [1, 1 + 2 width] where a warm-started root is re-solved cold:
-# the roots of the 98 balances with three roots among 1e6 random box states lie at metrics 0.9990 ... 1.1544
-# (width 0.05), within 0.0011 below and 0.055 above the band (tests/model/test_inflow_warm.py)
+# the roots of the balances with three roots among 1.3 M random box states lie at metrics 0.996 ... 1.155
+# (width 0.05: the band is [1, 1.1]), within 0.005 below and 0.055 above it (tests/model/test_inflow_warm.py)
 MULTI_ROOT_MARGIN = 0.1
 
 
@@ -311,23 +311,26 @@ def _last_newton_step(step, last, scale):
 def solve_hover_inflow_from(u, w, theta0, theta1s, omega_r, kappa_fg, p, tau_start, f_start):
     """:func:`solve_hover_inflow` warm-started from ``tau_start`` (m/s) and the momentum root ``f_start`` of a
     nearby solution (NaN and -1: none); returns (tau, f_I, f_momentum, iterations), f_momentum -1 where the
-    fallback solved it or momentum theory has no weight.
+    cold solve answered or momentum theory has no weight.
 
-    The root has the sign opposite to the residual r0 at tau = 0. The iteration starts at ``tau_start`` if it
-    has that sign (and |tau_start| >= TAU_FLOOR), else at the cold bracket's first end
+    The root has the sign opposite to the residual r0 at tau = 0. The iteration (:func:`_newton_from`) starts
+    at ``tau_start`` if it has that sign (and |tau_start| >= TAU_FLOOR), else at the cold bracket's first end
     sqrt((Omega R)^2 |r0|/2) (:func:`_bracket`). It keeps the bracket [a, b] established by the residuals'
-    signs: a, the iterate nearest the root with the residual of r0's sign (from a = 0), and b, one with the
-    other sign once there is one. Each iterate takes the Newton step with the analytic derivative
+    signs: a, the latest iterate with the residual of r0's sign (from a = 0), and b, one with the other sign
+    once there is one. Each iterate takes the Newton step with the analytic derivative
     (:func:`_balance_with_slopes`, ``ct_lam`` computed once per solve); a step leaving (a, b) is replaced by
-    bisection, and, before there is a b, a step that does not move away from zero by doubling a (at most 30
+    bisection and, before there is a b, a step that does not move away from zero by doubling a (at most 30
     times). Each momentum root is warm-started from the previous iterate's, carried to first order along its
-    slopes (:func:`_momentum_start`). The exits are :func:`solve_hover_inflow`'s; an iterate with
-    |tau| < TAU_FLOOR, more than 30 doublings or MAX_ITERATIONS iterations hand over to
-    :func:`solve_hover_inflow` (the cold solve).
+    slopes (:func:`_momentum_start`). It stops as :func:`solve_hover_inflow` does, or one step earlier where
+    the measured quadratic contraction bounds the error of that last step (:func:`_last_newton_step`; then
+    tau and f_I are the stepped ones).
 
-    Where the balance has one root on the side of r0's sign, every bracket holds it and this is the cold solve's
-    root (to ~1e-12 m/s) whatever the start. Where it has three (a thin band at the vortex-ring blend's edge,
-    ~5 in 1e5 random states of the box), the root returned may depend on the start.
+    Where the root found lies within MULTI_ROOT_MARGIN of the vortex-ring blend band (:func:`_near_blend_band`,
+    about 6 % of random box states), or the iteration reaches |tau| < TAU_FLOOR, 30 doublings or
+    MAX_ITERATIONS, the cold :func:`solve_hover_inflow` answers instead, bit for bit. The balance's three-root
+    states (~1 in 1e4 random box states) have all their roots in that band, so the root returned never depends
+    on the start: elsewhere the root is unique on its side and every bracket holds it, and the result is the
+    cold solve's to ~1e-13 (1 + |tau|) (tests/model/test_inflow_warm.py).
     """
     r0 = thrust_balance_residual(0.0, 0.0, u, w, theta0, theta1s, omega_r, kappa_fg, p)  # _balance at tau = 0
     if r0 == 0.0:
