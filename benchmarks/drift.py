@@ -30,8 +30,7 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 import autorot  # noqa: E402
-from autorot.dp import Problem  # noqa: E402
-from autorot.dp import _engine, _kernels  # noqa: E402
+from autorot.dp import Problem, _engine, _kernels  # noqa: E402
 from autorot.io import EXACT_SPEC, load_value, problem_grid, write_text_atomic  # noqa: E402
 from autorot.model._inflow import solve_hover_inflow, solve_hover_inflow_from  # noqa: E402
 from autorot.model.longitudinal import induced_velocity_inputs  # noqa: E402
@@ -138,7 +137,8 @@ def compare_pairs(xs: np.ndarray, us: np.ndarray, problem: Problem, scheme, f, i
     return row
 
 
-def first_sweep(engine, table: np.ndarray, start: int, stop: int, cold: bool) -> tuple[float, np.ndarray, np.ndarray, int]:
+def first_sweep(engine, table: np.ndarray, start: int, stop: int,
+                cold: bool) -> tuple[float, np.ndarray, np.ndarray, int]:  # fmt: skip
     """The engine's Bellman sweep over nodes [start, stop) with nothing kept (every candidate integrated, as in
     the first sweep): (seconds, values, greedy controls, drift evaluations)."""
     n = engine.active.size
@@ -197,7 +197,8 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeats):  # interleaved, so that a change of the machine's load hits both
         for cold in (True, False):
             runs[cold].append(first_sweep(engine, table, a, b, cold))
-    (t_old, v_old, u_old, d_old), (t_new, v_new, u_new, d_new) = (min(runs[c], key=lambda r: r[0]) for c in (True, False))
+    best = [min(runs[c], key=lambda r: r[0]) for c in (True, False)]
+    (t_old, v_old, u_old, d_old), (t_new, v_new, u_new, d_new) = best
     differ = np.any(u_old != u_new, axis=1)
     dv = np.abs(v_new - v_old)
     sweep = {
@@ -206,13 +207,15 @@ def main(argv: list[str] | None = None) -> int:
         "max_value_difference": float(dv.max()), "controls_differ": int(differ.sum()),
         "max_value_difference_where_controls_differ": float(dv[differ].max()) if differ.any() else 0.0,
     }  # fmt: skip
+    command = "python benchmarks/drift.py " + " ".join(argv if argv is not None else sys.argv[1:])
     result = {"random_box": box, "landing_grid_coarse_controls": landing, "first_sweep_block": sweep,
-              "command": "python benchmarks/drift.py " + " ".join(argv if argv is not None else sys.argv[1:])}  # fmt: skip
-    print(f"{'us per':28s} {'box cold':>9s} {'box new':>9s} {'ratio':>6s} {'grid cold':>10s} {'grid new':>9s} {'ratio':>6s}")
+              "command": command.strip()}  # fmt: skip
+    heads = ("box cold", "box new", "ratio", "grid cold", "grid new", "ratio")
+    print(f"{'us per':28s} " + " ".join(f"{h:>9s}" for h in heads))
     for kind, new in (("solve", "solve_new"), ("predictor_solve", "predictor_solve_warm"), ("drift", "drift_new"),
                       ("heun_step", "heun_step_new")):  # fmt: skip
-        print(f"{kind:28s} {box[kind + '_cold_us']:9.3f} {box[new + '_us']:9.3f} {box[kind + '_ratio']:6.2f} "
-              f"{landing[kind + '_cold_us']:10.3f} {landing[new + '_us']:9.3f} {landing[kind + '_ratio']:6.2f}")
+        print(f"{kind:28s} {box[kind + '_cold_us']:9.3f} {box[new + '_us']:9.3f} {box[kind + '_ratio']:9.2f} "
+              f"{landing[kind + '_cold_us']:9.3f} {landing[new + '_us']:9.3f} {landing[kind + '_ratio']:9.2f}")
     for key in ("max_tau_difference_rel", "max_drift_difference_rel", "max_step_end_difference_rel"):
         print(f"{key:28s} box {box[key]:.2e}   grid {landing[key]:.2e}")
     print(f"first sweep, {sweep['nodes']} nodes ({sweep['drift_evaluations']:,} drifts): cold {t_old:.2f} s, "

@@ -130,3 +130,21 @@ def test_every_root_of_a_three_root_balance_lies_where_the_warm_solve_defers_to_
         for g in tau[i] * (0.7 + 0.6 * np.arange(1, 601) / 600)[::50]:
             t, f_i, _, _ = solve_hover_inflow_from(*a[i], pv, g, -1.0)
             assert t == tau[i] and f_i == cold[i, 1]
+
+
+def test_momentum_root_near_a_start_is_the_cold_selection_where_h_has_turning_points(rng):
+    """momentum_inflow_ratio_near takes the start where h(f) = f sqrt(vx^2 + (vc + f)^2) - 1 is not monotone
+    (vc < 0, vc^2 >= 8 vx^2), inside the piece where h increases that holds the cold iteration's root: from any
+    start it must return that root (to MOMENTUM_TOL), and a root of h."""
+    from autorot.model._inflow import momentum_inflow_ratio_from, momentum_inflow_ratio_near
+
+    vc = rng.uniform(-4.0, 0.0, 4000)
+    vx = np.abs(vc) / np.sqrt(8.0) * rng.uniform(0.0, 1.0, 4000)  # the non-monotone region
+    turning = 0
+    for c, x in zip(vc, vx, strict=True):
+        cold, _ = momentum_inflow_ratio_from(c, x, -1.0)
+        for start in (1e-6, 0.3, 0.8, 1.0, 1.7, 5.0, cold * 1.01, cold * 0.99):
+            f, it = momentum_inflow_ratio_near(c, x, start)
+            assert it <= MAX_ITERATIONS and abs(f - cold) <= 1e-12 * (1.0 + cold), (c, x, start, f, cold)
+        turning += c * c >= 8.0 * x * x
+    assert turning == vc.size

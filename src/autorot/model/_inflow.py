@@ -68,11 +68,72 @@ def momentum_inflow_ratio_from(vc, vx, f_start):
     lo, hi = 0.0, max(1.0, 1.0 - vc)
     if f_start > 0.0 and momentum_root_is_unique(vc, vx):
         f = min(max(f_start, lo), hi)
-    elif vc < -1.5 and momentum_residual(1.0, vc, vx) >= 0.0:
+    elif _smallest_root_wanted(vc, vx):
         hi = 1.0  # the smallest root lies in (0, 1]: outside the vortex-ring ellipse h(1) >= 0
         f = lo
     else:
         f = hi
+    return _momentum_newton(vc, vx, lo, hi, f)
+
+
+@numba.njit(cache=True)
+def _smallest_root_wanted(vc, vx):
+    """The windmill brake's rule of :func:`momentum_inflow_ratio_from`: vc < -1.5 and h(1) >= 0."""
+    return vc < -1.5 and momentum_residual(1.0, vc, vx) >= 0.0
+
+
+@numba.njit(cache=True)
+def momentum_inflow_ratio_near(vc, vx, f_start):
+    """:func:`momentum_inflow_ratio_from` with the warm start ``f_start > 0`` taken where h has turning points too.
+
+    Where h(f) = f sqrt(vx^2 + (vc + f)^2) - 1 is not monotone (vc < 0, vc^2 >= 8 vx^2) it increases on
+    (0, f_dn] and [f_up, inf), f_dn, f_up = (-3 vc -+ sqrt(vc^2 - 8 vx^2))/4 (the roots of h' = 0), and
+    decreases between. The root the cold iteration selects is confined to one of those pieces
+    (:func:`_monotone_piece`), where it is the only root; the iteration starts at ``f_start`` clamped into it.
+    So the root never depends on the start. The iteration may stop one step early (``_momentum_newton``'s
+    ``early``). Returns (f, iterations).
+    """
+    if f_start <= 0.0:
+        return momentum_inflow_ratio_from(vc, vx, f_start)
+    if momentum_root_is_unique(vc, vx):
+        lo, hi = 0.0, max(1.0, 1.0 - vc)
+    else:
+        lo, hi = _monotone_piece(vc, vx)
+        if lo < 0.0:
+            return momentum_inflow_ratio_from(vc, vx, -1.0)
+    return _momentum_newton(vc, vx, lo, hi, min(max(f_start, lo), hi), True)
+
+
+@numba.njit(cache=True)
+def _monotone_piece(vc, vx):
+    """(lo, hi) with h(lo) <= 0 <= h(hi) on a piece where h increases, holding the root
+    :func:`momentum_inflow_ratio_from` selects, for vc < 0, vc^2 >= 8 vx^2; (-1, -1) if none is found.
+
+    The smallest root in (0, 1] (the windmill brake's rule): on (0, min(f_dn, 1)] if h is positive at its end,
+    else on [f_up, 1]. The largest (below max(1, 1 - vc), where h > 0): on [f_up, max(1, 1 - vc)] if
+    h(f_up) <= 0, else h > 0 on [f_dn, inf) and it lies in (0, f_dn].
+    """
+    d = np.sqrt(vc * vc - 8.0 * vx * vx)
+    f_dn, f_up = 0.25 * (-3.0 * vc - d), 0.25 * (-3.0 * vc + d)
+    if _smallest_root_wanted(vc, vx):
+        if f_dn >= 1.0:
+            return 0.0, 1.0
+        if momentum_residual(f_dn, vc, vx) >= 0.0:
+            return 0.0, f_dn
+        if f_up <= 1.0:
+            return f_up, 1.0
+        return -1.0, -1.0
+    if momentum_residual(f_up, vc, vx) <= 0.0:
+        return f_up, max(1.0, 1.0 - vc)
+    return 0.0, f_dn
+
+
+@numba.njit(cache=True)
+def _momentum_newton(vc, vx, lo, hi, f, early=False):
+    """The safeguarded Newton iteration of :func:`momentum_inflow_ratio_from` from f in the bracket [lo, hi];
+    with ``early`` it also stops one step earlier where the quadratic contraction bounds that step's error
+    below MOMENTUM_TOL (1 + f) (:func:`_last_newton_step`)."""
+    last = np.inf
     for it in range(MAX_ITERATIONS):
         s = np.sqrt(vx * vx + (vc + f) ** 2)
         h = f * s - 1.0
@@ -86,10 +147,13 @@ def momentum_inflow_ratio_from(vc, vx, f_start):
             if abs(step) <= MOMENTUM_TOL * (1.0 + f):
                 return f - step, it + 1
             f_new = f - step
+            if early and _last_newton_step(step, last, 1.0 + f, MOMENTUM_TOL) and lo <= f_new <= hi:
+                return f_new, it + 1
+            last = abs(step)
         else:
             f_new = -1.0  # forces bisection
         if not (lo <= f_new <= hi):
-            f_new = 0.5 * (lo + hi)
+            f_new, last = 0.5 * (lo + hi), np.inf
             if hi - lo <= MOMENTUM_TOL * (1.0 + f):
                 return f_new, it + 1
         f = f_new
@@ -150,10 +214,11 @@ def _balance_slope(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start):
 
 
 @numba.njit(cache=True)
-def _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start, ct_lam):
+def _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_start, ct_lam, near=False):
     """:func:`_balance_slope` given ``ct_lam`` (:func:`thrust_lam_slope`), with what a next iterate's momentum
     start needs: (residual, d residual / d tau, f_I, f_momentum, d f_I / d tau, vc, vx, d f_mom / d vc,
-    d f_mom / d vx); the momentum slopes are 0 where momentum theory has no weight (f_momentum = -1).
+    d f_mom / d vx); the momentum slopes are 0 where momentum theory has no weight (f_momentum = -1). With
+    ``near`` the momentum root is :func:`momentum_inflow_ratio_near`'s (the warm start taken everywhere).
 
     The chain rule through vc = -w/tau, vx = |u|/|tau|: the VRS fit and the blend weight differentiated in
     closed form, the momentum root by the implicit function theorem, C_T through lam (C_T is linear in lam).
@@ -169,7 +234,10 @@ def _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_sta
     dfi = (1.0 - s) * (gv_c * dvc + gv_x * dvx)
     f_mom, gm_c, gm_x = -1.0, 0.0, 0.0
     if s > 0.0:
-        f_mom, _ = momentum_inflow_ratio_from(vc, vx, f_start)
+        if near:
+            f_mom, _ = momentum_inflow_ratio_near(vc, vx, f_start)
+        else:
+            f_mom, _ = momentum_inflow_ratio_from(vc, vx, f_start)
         gm_c, gm_x = _momentum_root_slopes(f_mom, vc, vx)
         ds = momentum_weight_slope(metric, bw) * (4.0 * (2.0 * vc + 3.0) * dvc + 2.0 * vx * dvx)
         dfi += s * (gm_c * dvc + gm_x * dvx) + ds * (f_mom - f_vrs)
@@ -295,8 +363,8 @@ def _momentum_start(f_mom, gm_c, gm_x, vc, vx, vc_new, vx_new):
 
 
 @numba.njit(cache=True)
-def _last_newton_step(step, last, scale):
-    """Whether the Newton step ``step`` after one of size ``last`` leaves an error below NEWTON_TOL ``scale``.
+def _last_newton_step(step, last, scale, tol=NEWTON_TOL):
+    """Whether the Newton step ``step`` after one of size ``last`` leaves an error below ``tol`` ``scale``.
 
     In Newton's quadratic regime the error after a step is ~K step^2, with K = |step|/last^2 measured from the
     two steps. The regime is taken to hold when the last step was already small (<= 1e-3 ``scale``) and the
@@ -304,7 +372,7 @@ def _last_newton_step(step, last, scale):
     the iterates (the blend weight is only C^1). ``last`` is inf after a bisection or a doubling (no estimate).
     """
     a = abs(step)
-    return last <= 1e-3 * scale and a <= 0.01 * last and 100.0 * a * a * a <= NEWTON_TOL * scale * last * last
+    return last <= 1e-3 * scale and a <= 0.01 * last and 100.0 * a * a * a <= tol * scale * last * last
 
 
 @numba.njit(cache=True)
@@ -321,7 +389,8 @@ def solve_hover_inflow_from(u, w, theta0, theta1s, omega_r, kappa_fg, p, tau_sta
     (:func:`_balance_with_slopes`, ``ct_lam`` computed once per solve); a step leaving (a, b) is replaced by
     bisection and, before there is a b, a step that does not move away from zero by doubling a (at most 30
     times). Each momentum root is warm-started from the previous iterate's, carried to first order along its
-    slopes (:func:`_momentum_start`). It stops as :func:`solve_hover_inflow` does, or one step earlier where
+    slopes (:func:`_momentum_start`; :func:`momentum_inflow_ratio_near`, which takes the start where h is not
+    monotone too). It stops as :func:`solve_hover_inflow` does, or one step earlier where
     the measured quadratic contraction bounds the error of that last step (:func:`_last_newton_step`; then
     tau and f_I are the stepped ones).
 
@@ -370,7 +439,7 @@ def _newton_from(tau, f_s, r0, u, w, theta0, theta1s, omega_r, kappa_fg, p):
     a, ra, b, bounded, grow, last = 0.0, r0, 0.0, False, 0, np.inf
     for it in range(MAX_ITERATIONS):
         r, dr, f_i, f_mom, dfi, vc, vx, gm_c, gm_x = _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r,
-                                                                         kappa_fg, p, f_s, ct_lam)  # fmt: skip
+                                                                         kappa_fg, p, f_s, ct_lam, True)  # fmt: skip
         if r == 0.0:
             return tau, f_i, f_mom, it + 1
         if r * ra > 0.0:
