@@ -28,6 +28,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
+from rhs import best_time  # noqa: E402  (the best of repeated timings)
 
 import autorot  # noqa: E402
 from autorot.dp import Problem, _engine, _kernels  # noqa: E402
@@ -89,15 +90,6 @@ def _steps(xs, us, p, f, i, out):  # pragma: no cover - compiled
             out[r, k] = w[3, k]
 
 
-def _best(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / (1.0 + np.abs(b))))
 
@@ -126,7 +118,7 @@ def compare_pairs(xs: np.ndarray, us: np.ndarray, problem: Problem, scheme, f, i
     }
     row = {"pairs": n}
     for name, (fn, _) in runs.items():
-        row[name] = _best(fn, repeats) / n * 1e6
+        row[name] = best_time(fn, repeats) / n * 1e6
     for kind in ("solve", "predictor_solve", "drift", "heun_step"):
         row[f"{kind}_ratio"] = row[f"{kind}_cold_us"] / row[f"{kind}_new_us" if kind != "predictor_solve" else
                                                                "predictor_solve_warm_us"]  # fmt: skip
