@@ -4,8 +4,10 @@ Times one Bellman sweep of each engine from the same stored values (by default t
 573,300-node landing grid), the compiled engine's first sweep (every step integrated and kept) and a later one
 (kept steps read), and a fixed-policy sweep of each, and prints the ratios and node evaluations per second.
 With ``--solve`` it then runs the default ``autorot solve`` recipe (io.EXACT_SPEC) with the compiled engine,
-reporting wall time and peak memory. The numpy sweep takes minutes at 573 k nodes; ``--numpy-nodes`` times it
-on an evenly spaced subset of the nodes instead and scales the time to the grid.
+reporting wall time and peak memory, and the numpy engine's time for the same sweeps (its Bellman and
+fixed-policy sweeps timed above, times the solve's counts of each). The numpy sweep takes minutes at 573 k
+nodes; ``--numpy-nodes`` times it on an evenly spaced subset of the nodes instead and scales the time to the
+grid. The compiled kernels are run once on a 3-level grid first, so that no timed sweep includes their compile.
 
     python benchmarks/engine.py                       # sweeps, side by side
     python benchmarks/engine.py --levels 13 --solve   # and the full default solve
@@ -34,6 +36,17 @@ from autorot.io import EXACT_SPEC, load_value, problem_grid, write_text_atomic
 
 def _peak_gb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
+
+
+def _compile(problem, spec, scheme, transform) -> None:
+    """Both compiled sweeps once on a 3-level landing grid, so that no timed sweep includes numba's compile (or
+    its load from the on-disk cache)."""
+    small = problem_grid(problem, 3, spec.z_power, spec.grid)
+    eng = CompiledSLGrid(problem, small, scheme, spec.settings().search, transform, precision="double")
+    stored = transform.forward(problem.initial_value(small.points(np.stack(np.unravel_index(
+        np.arange(small.size), small.shape), axis=1))))  # fmt: skip
+    eng.bellman(stored, incumbent=True)
+    eng.policy(stored)
 
 
 def main() -> None:
@@ -77,6 +90,7 @@ def main() -> None:
     print(f"numpy: Bellman sweep {numpy_bellman:.1f} s, policy sweep {numpy_policy:.2f} s "
           f"(timed on {rows.size:,} nodes)", file=sys.stderr)  # fmt: skip
 
+    _compile(problem, spec, scheme, transform)
     t = time.perf_counter()
     eng = CompiledSLGrid(problem, grid, scheme, spec.settings().search, transform, precision="double")
     setup = time.perf_counter() - t
@@ -111,9 +125,15 @@ def main() -> None:
         t = time.perf_counter()
         res = solve_exact(problem, grid, settings=spec.settings(), tol=spec.tol,
                           max_iterations=spec.iterations_per_level, policy_sweeps=spec.policy_sweeps)  # fmt: skip
-        out.update({"solve_wall_time_s": time.perf_counter() - t, "solve_status": res.status.name.lower(),
-                    "solve_bellman_sweeps": sum(h.kind == "bellman" for h in res.history),
-                    "solve_last_rel_change": [h.rel_residual for h in res.history if h.kind == "bellman"][-1]
+        wall = time.perf_counter() - t
+        bellman = sum(h.kind == "bellman" for h in res.history)
+        policy_sweeps = sum(h.kind == "policy" for h in res.history)
+        # the numpy engine's solve of the same sweeps, from its sweeps timed above in this run
+        numpy_solve = bellman * numpy_bellman + policy_sweeps * numpy_policy
+        out.update({"solve_wall_time_s": wall, "solve_status": res.status.name.lower(),
+                    "solve_bellman_sweeps": bellman, "solve_policy_sweeps": policy_sweeps,
+                    "solve_last_rel_change": [h.rel_residual for h in res.history if h.kind == "bellman"][-1],
+                    "numpy_solve_estimate_s": numpy_solve, "solve_over_numpy_solve": wall / numpy_solve,
                     })  # fmt: skip
     out["peak_memory_gb"] = _peak_gb()
     for k, v in out.items():
