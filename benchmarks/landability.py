@@ -34,17 +34,19 @@ import numpy as np
 from autorot.analysis.montecarlo import (
     Landability,
     LandabilityCheck,
+    LandabilitySummary,
     RunOutcome,
     SweepConfig,
     draw_run,
     load_sweep,
-    wilson_interval,
     worker_context,
 )
 from autorot.io import atomic_path
 
-WIND_CLASSES = (("tailwind > 1 m/s", 1.0, math.inf), ("|wind| <= 1 m/s", -1.0, 1.0),
-                ("headwind > 1 m/s", -math.inf, -1.0))  # fmt: skip
+sys.path.insert(0, str(Path(__file__).parent))
+from sweep_breakdown import bins  # noqa: E402
+
+WIND_CLASSES = ("headwind > 1 m/s", "|wind| <= 1 m/s", "tailwind > 1 m/s")  # sweep_breakdown.bins at -1, 1 m/s
 
 
 def entry_state(ds, k: int) -> tuple[float, ...]:
@@ -72,15 +74,11 @@ def _read_checkpoint(path: Path) -> dict[int, Landability]:
     return done
 
 
-def _summary(name: str, safe: np.ndarray, landable: np.ndarray, wind: np.ndarray, index: np.ndarray) -> dict:
-    n, nl = len(safe), int(landable.sum())
-    both = int(np.sum(safe & landable))
-    out = {"file": name, "runs": n, "safe": int(safe.sum()), "landable": nl, "safe_of_landable": both,
-           "safe_of_landable_ci95": wilson_interval(both, nl) if nl else None,
-           "landable_but_lost": [int(i) for i in index[landable & ~safe]],
-           "safe_not_landable": int(np.sum(safe & ~landable)), "by_wind": {}}  # fmt: skip
-    for label, lo, hi in WIND_CLASSES:
-        sel = (wind > lo) & (wind <= hi) if math.isfinite(hi) else wind > lo
+def _summary(name: str, safe: np.ndarray, lands: list[Landability], wind: np.ndarray, index: np.ndarray) -> dict:
+    landable = np.array([la.landable for la in lands])
+    out = {"file": name, "runs": len(safe), "safe": int(safe.sum()),
+           **LandabilitySummary.of(index.tolist(), safe.tolist(), lands).to_dict(), "by_wind": {}}  # fmt: skip
+    for label, sel in bins(wind, (-1.0, 1.0), WIND_CLASSES):
         out["by_wind"][label] = {"runs": int(sel.sum()), "safe": int(np.sum(safe & sel)),
                                  "landable": int(np.sum(landable & sel)),
                                  "safe_of_landable": int(np.sum(safe & landable & sel))}  # fmt: skip
@@ -145,15 +143,14 @@ def main() -> None:
         print(f"{len(missing)} runs not judged yet (first {missing[0]}): no counts", file=sys.stderr)
         return
     lands = [done[int(i)] for i in index]
-    landable = np.array([la.landable for la in lands])
     wind = ds["wind_north_mps"].values
-    counts = [_summary(args.sweep, ds["landed_safely"].values.astype(bool), landable, wind, index)]
-    counts += [_summary(p, o["landed_safely"].values.astype(bool), landable, wind, index)
+    counts = [_summary(args.sweep, ds["landed_safely"].values.astype(bool), lands, wind, index)]
+    counts += [_summary(p, o["landed_safely"].values.astype(bool), lands, wind, index)
                for p, o in zip(args.also, others, strict=True)]  # fmt: skip
-    lo, hi = wilson_interval(int(landable.sum()), len(index))
-    statuses = {s: sum(la.status == s for la in lands) for s in sorted({la.status for la in lands})}
-    print(f"landable {int(landable.sum())} of {len(index)} ({100 * landable.mean():.1f} %, Wilson "
-          f"{100 * lo:.1f}-{100 * hi:.1f} %); statuses {statuses}")  # fmt: skip
+    first = counts[0]  # the bound itself: the same for every file
+    lo, hi = first["landable_ci95"]
+    print(f"landable {first['landable']} of {len(index)} ({100 * first['landable_rate']:.1f} %, Wilson "
+          f"{100 * lo:.1f}-{100 * hi:.1f} %); statuses {first['landability_statuses']}")  # fmt: skip
     for s in counts:
         _print(s)
     if args.out:
@@ -161,12 +158,14 @@ def main() -> None:
         for k, v in {key: [la.columns()[key] for la in lands] for key in lands[0].columns()}.items():
             out[k] = ("run", np.asarray(v, dtype=str if isinstance(v[0], str) else None))
         out.attrs["landability_check"] = json.dumps(LandabilityCheck().describe(), sort_keys=True)
-        out.attrs["landable_rate"] = float(landable.mean())
+        summary = LandabilitySummary.of(index.tolist(), ds["landed_safely"].values.astype(bool).tolist(), lands)
+        out.attrs["landability_summary"] = json.dumps(summary.to_dict(), sort_keys=True)  # as SweepResult writes it
+        out.attrs["landable_rate"] = first["landable_rate"]
         with atomic_path(Path(args.out)) as tmp:
             out.to_netcdf(tmp, engine="scipy", format="NETCDF3_64BIT")
     if args.json:
         with atomic_path(Path(args.json)) as tmp:
-            Path(tmp).write_text(json.dumps({"landable": int(landable.sum()), "runs": len(index), "sweeps": counts},
+            Path(tmp).write_text(json.dumps({"landable": first["landable"], "runs": len(index), "sweeps": counts},
                                             indent=1, default=float) + "\n")  # fmt: skip
 
 

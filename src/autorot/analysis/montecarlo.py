@@ -47,7 +47,7 @@ import os
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -924,6 +924,23 @@ class LandabilitySummary:
     safe_not_landable: int
     statuses: dict[str, int]
 
+    @classmethod
+    def of(cls, index: Sequence[int], safe: Sequence[bool], landability: Sequence[Landability]) -> LandabilitySummary:
+        """The summary of runs ``index`` with their verdicts ``safe`` and landability checks, in the same order."""
+        n = len(landability)
+        pairs = list(zip(index, safe, landability, strict=True))
+        landable = sum(la.landable for _, _, la in pairs)
+        both = sum(la.landable and ok for _, ok, la in pairs)
+        counts = Counter(la.status for la in landability)
+        return cls(
+            landable=landable, landable_rate=landable / n, landable_ci95=wilson_interval(landable, n),
+            safe_of_landable=both, safe_of_landable_rate=both / landable if landable else None,
+            safe_of_landable_ci95=wilson_interval(both, landable) if landable else None,
+            landable_but_lost=tuple(int(i) for i, ok, la in pairs if la.landable and not ok),
+            safe_not_landable=sum(ok and not la.landable for _, ok, la in pairs),
+            statuses={k: counts[k] for k in LANDABILITY_STATUS if counts[k]},
+        )  # fmt: skip
+
     def to_dict(self) -> dict[str, Any]:
         return {"landable": self.landable, "landable_rate": self.landable_rate,
                 "landable_ci95": list(self.landable_ci95), "safe_of_landable": self.safe_of_landable,
@@ -989,19 +1006,8 @@ class SweepResult:
     def _landability_summary(self) -> LandabilitySummary | None:
         if self.landability is None:
             return None
-        n = len(self.outcomes)
-        pairs = list(zip(self.outcomes, self.landability, strict=True))
-        landable = sum(la.landable for _, la in pairs)
-        both = sum(la.landable and o.landed_safely for o, la in pairs)
-        counts = Counter(la.status for la in self.landability)
-        return LandabilitySummary(
-            landable=landable, landable_rate=landable / n, landable_ci95=wilson_interval(landable, n),
-            safe_of_landable=both, safe_of_landable_rate=both / landable if landable else None,
-            safe_of_landable_ci95=wilson_interval(both, landable) if landable else None,
-            landable_but_lost=tuple(o.index for o, la in pairs if la.landable and not o.landed_safely),
-            safe_not_landable=sum(o.landed_safely and not la.landable for o, la in pairs),
-            statuses={k: counts[k] for k in LANDABILITY_STATUS if counts[k]},
-        )  # fmt: skip
+        return LandabilitySummary.of([o.index for o in self.outcomes], [o.landed_safely for o in self.outcomes],
+                                     self.landability)  # fmt: skip
 
     def with_landability(self, other: SweepResult) -> SweepResult:
         """This sweep with the landability ``other`` checked on the same draws (another flight of the same
