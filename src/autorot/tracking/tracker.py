@@ -289,7 +289,8 @@ class Reference(NamedTuple):
     collective_rate: float = 0.0  #: its rate, rad/s
 
 
-def sample_reference(trajectory: Trajectory, t: float) -> Reference:
+def sample_reference(trajectory: Trajectory, t: float, collective_integral: FloatArray | None = None
+                     ) -> Reference:  # fmt: skip
     """The smooth (cubic Hermite) reference of ``trajectory`` at time ``t`` (s), held beyond its ends.
 
     Parameters
@@ -298,6 +299,8 @@ def sample_reference(trajectory: Trajectory, t: float) -> Reference:
         Planned landing; its ``reference`` splines give position and velocity.
     t : float
         Time since the engine failure, s.
+    collective_integral : ndarray, optional
+        :func:`held_integral` of the trajectory's collective, if the caller keeps it (:func:`reference_sampler`).
 
     Returns
     -------
@@ -314,16 +317,30 @@ def sample_reference(trajectory: Trajectory, t: float) -> Reference:
     tt = np.asarray(trajectory.t, dtype=float)
     theta = float(np.interp(tc, tt, trajectory.x[:, State3.THETA]))
     q = float(np.interp(tc, tt, trajectory.x[:, State3.Q])) if t <= t1 else 0.0
-    coll, coll_rate = _window_average(tt, trajectory.u[:, 0], tc, COLLECTIVE_WINDOW_S)
+    coll, coll_rate = _window_average(tt, trajectory.u[:, 0], tc, COLLECTIVE_WINDOW_S, collective_integral)
     return Reference(x=x, z=float(pos[1]), vx=float(vel[0]), vz=float(vel[1]), theta=theta, q=q, collective=coll,
                      collective_rate=coll_rate)  # fmt: skip
 
 
-def _window_average(t: FloatArray, held: FloatArray, tc: float, window: float) -> tuple[float, float]:
+def held_integral(t: FloatArray, held: FloatArray) -> FloatArray:
+    """The integral from t[0] of the piecewise-constant ``held`` (``held[i]`` over ``[t[i], t[i+1])``) at each t."""
+    return np.concatenate([[0.0], np.cumsum(held * np.diff(t))])
+
+
+def reference_sampler(trajectory: Trajectory) -> Callable[[float], Reference]:
+    """``sample_reference`` of ``trajectory`` as a function of the time alone, the collective's integral taken
+    once (the tracker calls it at every step)."""
+    integral = held_integral(np.asarray(trajectory.t, dtype=float), trajectory.u[:, 0])
+    return functools.partial(sample_reference, trajectory, collective_integral=integral)
+
+
+def _window_average(t: FloatArray, held: FloatArray, tc: float, window: float,
+                    integral: FloatArray | None = None) -> tuple[float, float]:  # fmt: skip
     """Mean of the piecewise-constant ``held`` (``held[i]`` over ``[t[i], t[i+1])``, the ends held beyond) over
-    ``[tc - window/2, tc + window/2]``, and its rate of change: (value, rate)."""
+    ``[tc - window/2, tc + window/2]``, and its rate of change: (value, rate). ``integral``: its
+    :func:`held_integral`, if the caller keeps it."""
     a, b = tc - 0.5 * window, tc + 0.5 * window
-    integral = np.concatenate([[0.0], np.cumsum(held * np.diff(t))])
+    integral = held_integral(t, held) if integral is None else integral
 
     def cum(s: float) -> float:  # integral of the held signal from t[0] to s, extended by the end values
         if s <= t[0]:
@@ -628,7 +645,7 @@ class Tracker:
         state : TrackerState
         reference_at : callable
             ``reference_at(tau) -> Reference``: the trajectory's reference at reference time ``tau`` (s), e.g.
-            ``functools.partial(sample_reference, trajectory)``; evaluated at ``state.clock``.
+            :func:`reference_sampler` ``(trajectory)``; evaluated at ``state.clock``.
         m : Measurement
             Current measurement.
         """
@@ -833,7 +850,7 @@ class _Recorder:
         self.tracker = tracker
         self.replanner = replanner
         self.trajectory = trajectory
-        self.reference_at = functools.partial(sample_reference, trajectory)
+        self.reference_at = reference_sampler(trajectory)
         self.gear = gear
         self.rotor_speed_nominal = rotor_speed_nominal
         self.every = every
@@ -850,7 +867,7 @@ class _Recorder:
             elif self.replanner is not None and self.state.mode is TrackerMode.TRACKING:
                 new = self.replanner.update(t, x)
                 if new is not None:  # fly the new plan from its start (replan.py: bumpless)
-                    self.reference_at = functools.partial(sample_reference, new)
+                    self.reference_at = reference_sampler(new)
                     self.state = self.state._replace(clock=0.0)
             self.state, self.u, log = self.tracker.step(self.state, self.reference_at, m)
             ref = log.reference
