@@ -38,13 +38,18 @@ def _peak_gb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
 
 
+def _initial_stored(problem, grid, transform) -> np.ndarray:
+    """The problem's initial value at every node of ``grid`` (C order), as the iteration stores it."""
+    nodes = np.stack(np.unravel_index(np.arange(grid.size), grid.shape), axis=1)
+    return transform.forward(problem.initial_value(grid.points(nodes)))
+
+
 def _compile(problem, spec, scheme, transform) -> None:
     """Both compiled sweeps once on a 3-level landing grid, so that no timed sweep includes numba's compile (or
     its load from the on-disk cache)."""
     small = problem_grid(problem, 3, spec.z_power, spec.grid)
     eng = CompiledSLGrid(problem, small, scheme, spec.settings().search, transform, precision="double")
-    stored = transform.forward(problem.initial_value(small.points(np.stack(np.unravel_index(
-        np.arange(small.size), small.shape), axis=1))))  # fmt: skip
+    stored = _initial_stored(problem, small, transform)
     eng.bellman(stored, incumbent=True)
     eng.policy(stored)
 
@@ -66,8 +71,7 @@ def main() -> None:
         stored = vf.value.to_full().reshape(-1)
         start = "the packaged value"
     else:
-        stored = transform.forward(problem.initial_value(grid.points(np.stack(np.unravel_index(
-            np.arange(grid.size), grid.shape), axis=1))))  # fmt: skip
+        stored = _initial_stored(problem, grid, transform)
         start = "the initial value"
     out: dict = {"grid_shape": list(grid.shape), "nodes": grid.size, "start": start, "threads": numba.get_num_threads()}
     print(f"grid {grid.shape} = {grid.size:,} nodes, from {start}, numba threads {out['threads']}", file=sys.stderr)
