@@ -12,6 +12,11 @@ For a value file (default: the packaged one), in one run:
   and costed by the same J (:func:`autorot.analysis.compare.compare`): the ratio of the summed J.
 
     python benchmarks/value_quality.py [--value FILE] [--states 200] [--ipopt] [--label NAME]
+    python benchmarks/value_quality.py --wind 5 --value value-wind+5.npz   # a member solved for a 5 m/s tailwind
+
+``--wind W`` plans (and flies the starts and the envelope) on the model with a steady along-track wind of W m/s
+(tailwind positive; touchdowns judged over the ground); the value file must be solved for it
+(benchmarks/studies/wind_family.py --wind W, the default at 5 and -5: the packaged family's members).
 
 Writes benchmarks/results/value_quality[-LABEL].json.
 """
@@ -28,8 +33,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-import autorot
-from autorot.io import load_value, write_text_atomic
+from autorot.io import FAMILY_WINDS, family_member_path, family_member_problem, load_value, write_text_atomic
 from autorot.planning.cases import CASES, case_state
 from autorot.planning.planner import plan
 
@@ -67,18 +71,22 @@ def main() -> None:
     ap.add_argument("--label", default="", help="suffix of the JSON file name")
     ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
                     help="the problem's height: the reference point's (default) or the lowest wheel's")
+    ap.add_argument("--wind", type=float, default=0.0,
+                    help="steady along-track wind, m/s (tailwind positive; default 0: still air)")
     add_problem_option(ap)
     args = ap.parse_args()
     if args.states < 0:
         ap.error(f"--states {args.states}: must be 0 (the 8 starts only) or more")
-    problem = problem_from(ap, args)
-    path = args.value or str(Path(autorot.__file__).parent / "data" / "value-s58.npz")
+    problem = family_member_problem(args.wind, 1.0, problem_from(ap, args))
+    if args.value is None and args.wind not in FAMILY_WINDS:
+        ap.error(f"--wind {args.wind:g}: no packaged member there (members at {FAMILY_WINDS}); give --value FILE")
+    path = args.value or str(family_member_path(args.wind))
     vf = load_value(path, problem)
     policy = vf.policy(problem)
     veh = problem.model.vehicle
     plan(case_state("1", veh), problem, policy)  # the kernels' one-time load, outside every timing
-    out: dict = {"value": path, "grid_shape": list(vf.value.grid.shape), "ranks": list(vf.value.ranks),
-                 "margin": MARGIN, "starts": {}}  # fmt: skip
+    out: dict = {"value": path, "wind_x_mps": args.wind, "grid_shape": list(vf.value.grid.shape),
+                 "ranks": list(vf.value.ranks), "margin": MARGIN, "starts": {}}  # fmt: skip
     for name in CASES:
         x0 = case_state(name, veh)
         greedy = start_row(plan(x0, problem, policy, repair_with=None))

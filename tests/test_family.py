@@ -91,13 +91,15 @@ def test_a_family_needs_every_member_and_each_members_problem(tmp_path):
 
 def test_the_packaged_family_at_still_air_is_the_packaged_value():
     fam = ValueFamily.packaged()
-    assert fam.winds == (-5.0, 0.0, 5.0)
+    assert fam.winds == (-5.0, 0.0, 5.0) and fam.mass_factors == (0.9, 1.0, 1.1)
     packaged = load_value(PACKAGED_VALUE, BASE)
     assert fam.values(0.0).train is fam.members[(0.0, 1.0)].value
     assert all(np.array_equal(a, b) for a, b in zip(fam.members[(0.0, 1.0)].value.cores, packaged.value.cores,
                                                     strict=True))  # fmt: skip
     for key, vf in fam.members.items():
-        assert vf.complete and vf.spec == EXACT_SPEC, key
+        assert vf.complete and vf.spec == EXACT_SPEC and vf.status == "converged", key
+    # each member was solved for its own wind and mass: load_value checked its digest against that problem
+    assert fam.problem(5.0, 1.1).model.vehicle.mass == pytest.approx(1.1 * BASE.model.vehicle.mass, rel=1e-15)
 
 
 def test_a_wind_aware_sweep_plans_each_run_at_its_along_track_wind(family):
@@ -118,6 +120,15 @@ def test_a_wind_aware_sweep_plans_each_run_at_its_along_track_wind(family):
     outside = dataclasses.replace(run, wind=mc.WindField(steady=(6.0, 0.0, 0.0)))
     out = mc.ClosedLoopFlight(planner=planner)(outside)
     assert out.cause == "plan_error" and "wind_x = 6.0 m/s: the value functions cover [-5, 5] m/s" in out.message
+
+
+def test_plan_cli_at_a_mass_outside_the_family_is_one_line(capsys):
+    from autorot.cli import main
+
+    assert main(["plan", "--case", "1", "--mass", "5400"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "autorot plan: error: --mass 5400 kg: the value functions cover [4050, 4950] kg (members at " \
+                  "4050, 4500, 4950 kg)"
 
 
 def test_plan_cli_at_a_wind_outside_the_family_is_one_line(capsys):

@@ -329,7 +329,9 @@ def _add_touchdown(p) -> None:
 WIND_HELP = ("steady wind along the track the planner is told of, m/s (tailwind positive; default 0): planned "
              "with the value-function family's blend at that wind (packaged members at -5, 0 and 5 m/s) or with "
              "--value, a file solved for it")
-MASS_HELP = "gross mass the planner is told of, kg (default: the vehicle's)"
+MASS_HELP = ("gross mass the planner is told of, kg (default: the vehicle's): planned with the family's blend at "
+             "that mass (packaged members at 0.9, 1 and 1.1 times the vehicle's, 4050-4950 kg for the S-58) or "
+             "with --value, a file solved for it")
 
 
 def _add_air(p) -> None:
@@ -353,6 +355,11 @@ def _planning_problem_and_policy(args: argparse.Namespace, command: str):
         problem = family_member_problem(args.wind, factor, problem)
         return problem, _value_for(problem, args.value, command)[0]
     family = ValueFamily.packaged(problem)
+    masses = [m * problem.model.vehicle.mass for m in family.mass_factors]
+    if not masses[0] * (1 - 1e-12) <= mass <= masses[-1] * (1 + 1e-12):
+        raise UserError(f"--mass {mass:g} kg: the value functions cover [{masses[0]:g}, {masses[-1]:g}] kg "
+                        f"(members at {', '.join(f'{m:g}' for m in masses)} kg)")  # fmt: skip
+    factor = min(max(factor, family.mass_factors[0]), family.mass_factors[-1])  # a kg rounding at an end member
     return family.problem(args.wind, factor), family.policy(args.wind, factor)
 
 
@@ -1055,7 +1062,7 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     if args.feedback and (args.replan_rate is not None or args.planner != "ftdp"):
         raise UserError("--feedback flies the value function itself (--planner ftdp, no --replan-rate)")
     if args.wind_aware and args.planner != "ftdp":
-        raise UserError("--wind-aware tells the value function's planner the wind (--planner ftdp)")
+        raise UserError("--wind-aware tells the value function's planner the wind and mass (--planner ftdp)")
     tag = "-feedback" if args.feedback else ("" if args.replan_rate is None else "-replan")
     tag += "-wind" if args.wind_aware else ""
     out = args.out or f"sweep-{config.digest[:12]}{tag}.nc"
@@ -1135,8 +1142,9 @@ def _add_sweep(sub) -> None:
                    help="fly the value function's greedy policy as feedback instead of tracking a plan (see autorot "
                         "track --feedback)")  # fmt: skip
     p.add_argument("--wind-aware", action="store_true",
-                   help="tell the planner each run's steady along-track wind: plan with the packaged value-function "
-                        "family's blend at it (members at -5, 0 and 5 m/s; a run outside them is a plan error)")
+                   help="tell the planner each run's steady along-track wind and its mass: plan with the packaged "
+                        "value-function family's blend at them (members at -5, 0 and 5 m/s and 0.9, 1 and 1.1 times "
+                        "the mass; a run outside them is a plan error)")
     p.add_argument("--landability", action="store_true",
                    help="also check each run for a safe landing from the state the planner is handed: the direct "
                         "method on the 3-DOF model with the run's mass and along-track steady wind, certified by "

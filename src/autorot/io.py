@@ -383,7 +383,7 @@ PACKAGED_VALUE = Path(__file__).parent / "data" / "value-s58.npz"
 #: positive) and gross masses (fraction of the vehicle's): with the packaged file they are the members of
 #: :meth:`ValueFamily.packaged` (benchmarks/studies/wind_family.py solves them, EXACT_SPEC each).
 FAMILY_WINDS = (-5.0, 0.0, 5.0)
-FAMILY_MASS_FACTORS = (1.0,)
+FAMILY_MASS_FACTORS = (0.9, 1.0, 1.1)
 
 
 def family_member_path(wind_x: float, mass_factor: float = 1.0) -> Path:
