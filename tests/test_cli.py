@@ -164,6 +164,20 @@ def test_compare_bad_input_is_one_line(capsys, argv, needle):
     assert needle in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+def test_compare_in_a_wind_plans_both_methods_on_the_windy_model(capsys):
+    # --wind / --mass: the value family's blend and the direct method on the same model (the digest check of
+    # analysis.compare would refuse two problems); a wind outside the family is one line
+    pytest.importorskip("casadi")
+    code, out, err = run(capsys, "compare", "--case", "6a", "--wind", "7")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "wind_x = 7.0 m/s: the value functions cover [-5, 5] m/s" in err
+    code, out, err = run(capsys, "compare", "--case", "1", "--wind", "-5", "--mass", "4700", "--intervals", "20",
+                         "--json")  # fmt: skip
+    r = json.loads(out)
+    assert code == (0 if r["ftdp"]["landed_safely"] else 3), err
+    assert r["direct"]["status"] == "solved" and r["direct"]["landed_safely"] is True, r["direct"]
+
+
 def test_compare_missing_snopt_is_one_line(capsys):
     pytest.importorskip("casadi")
     from autorot.baselines.direct import snopt_status

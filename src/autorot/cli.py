@@ -339,28 +339,35 @@ def _add_air(p) -> None:
     p.add_argument("--mass", type=_finite_float, help=MASS_HELP)
 
 
-def _planning_problem_and_policy(args: argparse.Namespace, command: str):
-    """``(problem, policy)`` for ``args``: the default problem and value, or at ``--wind``/``--mass`` the
-    packaged family's (or ``--value``, a file solved for that wind and mass)."""
-    from .io import ValueFamily, family_member_problem
-
-    problem = _problem(args.vehicle, args.touchdown)
+def _mass_factor(args: argparse.Namespace, problem) -> float:
+    """``--mass`` (kg) as a fraction of the vehicle's mass (1 without it); a mass <= 0 is one line."""
     mass = problem.model.vehicle.mass if args.mass is None else args.mass
     if not mass > 0.0:
         raise UserError(f"--mass {args.mass:g} kg: must be positive")
-    factor = mass / problem.model.vehicle.mass
+    return mass / problem.model.vehicle.mass
+
+
+def _planning_problem_and_policy(args: argparse.Namespace, command: str):
+    """``(problem, policy, method)`` for ``args``: the default problem and value, or at ``--wind``/``--mass`` the
+    packaged family's (exact DP members; or ``--value``, a file solved for that wind and mass), and the name of
+    the method that made the value (:func:`_value_for`)."""
+    from .io import ValueFamily, family_member_problem
+
+    problem = _problem(args.vehicle, args.touchdown)
+    factor = _mass_factor(args, problem)
     if args.wind == 0.0 and factor == 1.0:
-        return problem, _value_for(problem, args.value, command)[0]
+        return problem, *_value_for(problem, args.value, command)
     if args.value is not None:
         problem = family_member_problem(args.wind, factor, problem)
-        return problem, _value_for(problem, args.value, command)[0]
+        return problem, *_value_for(problem, args.value, command)
     family = ValueFamily.packaged(problem)
+    mass = factor * problem.model.vehicle.mass
     masses = [m * problem.model.vehicle.mass for m in family.mass_factors]
     if not masses[0] * (1 - 1e-12) <= mass <= masses[-1] * (1 + 1e-12):
         raise UserError(f"--mass {mass:g} kg: the value functions cover [{masses[0]:g}, {masses[-1]:g}] kg "
                         f"(members at {', '.join(f'{m:g}' for m in masses)} kg)")  # fmt: skip
     factor = min(max(factor, family.mass_factors[0]), family.mass_factors[-1])  # a kg rounding at an end member
-    return family.problem(args.wind, factor), family.policy(args.wind, factor)
+    return family.problem(args.wind, factor), family.policy(args.wind, factor), "exact DP"
 
 
 def _problem(vehicle: str, touchdown: str):
@@ -606,7 +613,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planner import check_initial_state, plan
     from .planning.repair import RolloutRepair
 
-    problem, policy = _planning_problem_and_policy(args, "plan")
+    problem, policy, _ = _planning_problem_and_policy(args, "plan")
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)
     result = plan(x0, problem, policy, repair_with=None if args.no_repair else RolloutRepair())
     writes = []
@@ -693,15 +700,18 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     _require_casadi("the direct method")
     from .analysis.compare import check_state, compare
     from .baselines.direct import DirectOptions, DirectSolver, SolverUnavailableError
+    from .io import family_member_problem
 
-    problem = _problem(args.vehicle, args.touchdown)
+    base = _problem(args.vehicle, args.touchdown)
     options = DirectOptions(solver=args.solver, intervals=args.intervals)
-    x0 = check_state(_initial_state(args, problem.model.vehicle), problem, options)  # before any slow work
+    x0 = check_state(_initial_state(args, base.model.vehicle), base, options)  # before any slow work
+    # both methods on the model with --wind / --mass (the same problem the value family is read at)
+    air = family_member_problem(args.wind, _mass_factor(args, base), base)
     try:
-        solver = DirectSolver(problem, options)
+        solver = DirectSolver(air, options)
     except SolverUnavailableError as exc:
         raise UserError(f"--solver {args.solver}: {exc}") from None
-    policy, method = _value_for(problem, args.value, "compare")
+    problem, policy, method = _planning_problem_and_policy(args, "compare")
     result = compare(x0, problem, policy, solver=solver, warm_start=args.warm_start)
     writes = []
     if args.plot:
@@ -758,6 +768,7 @@ def _add_compare(sub) -> None:
     p.add_argument("--value", help=VALUE_HELP)
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     _add_touchdown(p)
+    _add_air(p)
     p.add_argument("--solver", choices=["ipopt", "sqpmethod", "snopt"], default="ipopt",
                    help="NLP solver of the direct method (default ipopt; snopt needs its library)")  # fmt: skip
     p.add_argument("--intervals", type=_int_in(4, 1000, "shooting intervals of the direct method"), default=40,
