@@ -204,7 +204,7 @@ def run_api(args, problem, grid, spec, base_info, oracle, states) -> dict:
     settings = APISettings(r_max=args.rank, samples=args.samples, iterations=args.iterations,
                            als_sweeps=args.als_sweeps, ridge=args.ridge, objective=args.objective,
                            residual_sweeps=args.residual_sweeps, fit_space=args.fit_space, scheme=fts.scheme,
-                           search=fts.search,
+                           search=fts.search, core_solver=args.core_solver, krylov_rtol=args.krylov_rtol,
                            transform=fts.transform, seed=fts.seed)  # fmt: skip
     base = base_info["base"]
     held = ValueTransform(kind="identity") if args.fit_space == "value" else fts.transform  # what the train holds
@@ -244,6 +244,7 @@ def run_api(args, problem, grid, spec, base_info, oracle, states) -> dict:
     row = {"method": "api", "rank": args.rank, "status": res.status.name.lower(), "samples": res.samples,
            "iterations": len(res.history), "als_sweeps": args.als_sweeps, "ridge": args.ridge,
            "objective": args.objective, "residual_sweeps": args.residual_sweeps, "fit_space": args.fit_space,
+           "core_solver": args.core_solver, "krylov_rtol": args.krylov_rtol,
            "time_solve_s": t_solve, "time_with_base_s": t_solve + base_info["time_s"], "history": history}  # fmt: skip
     return row | measured("api", args, problem, grid, res.value, res.transform, fts.scheme, oracle, states,
                           f"{len(res.history)} policy iterations in {t_solve:.0f} s")  # fmt: skip
@@ -264,6 +265,9 @@ def main() -> None:
                     help="api: the fit's equations (projected Bellman equation, or residual least squares)")
     ap.add_argument("--fit-space", default="stored", choices=("stored", "value"),
                     help="api: the train holds the stored log transform (Gauss-Newton) or v (relative weights)")
+    ap.add_argument("--core-solver", default="dense", choices=("dense", "krylov"),
+                    help="api: each core's system assembled and factored, or solved matrix-free (GMRES / CG)")
+    ap.add_argument("--krylov-rtol", type=float, default=1e-6, help="api, krylov: relative residual of a core solve")
     ap.add_argument("--residual-sweeps", type=int, default=0,
                     help="api, galerkin: residual least-squares sweeps first in each fit")  # fmt: skip
     ap.add_argument("--policy-sweeps", type=int, default=4, help="fixed-policy sweeps per Bellman sweep")

@@ -8,7 +8,8 @@ sweep (stderr) and writes the file (resumable from its checkpoint) and a JSON su
     python benchmarks/studies/wind_family.py --wind 5 --out src/autorot/data/value-s58-wind+5.npz
     python benchmarks/studies/wind_family.py --mass-factor 1.1 --out src/autorot/data/value-s58-mass1.10.npz
 
-``--problem FIELD=VALUES`` (benchmarks/problem_options.py) solves the member of a variant of the default problem.
+``--problem FIELD=VALUES`` (benchmarks/problem_options.py) solves the member of a variant of the default problem;
+``--recipe flare`` solves it on the flare grid (:data:`autorot.io.FLARE_SPEC`, 3.0 M nodes, ~30 min, 11 GB).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from autorot.io import EXACT_SPEC, family_member_problem, solve_to_file, write_text_atomic
+from autorot.io import EXACT_SPEC, FLARE_SPEC, family_member_problem, solve_to_file, write_text_atomic
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from problem_options import add_problem_option, problem_from  # noqa: E402
@@ -32,6 +33,8 @@ def main() -> None:
     ap.add_argument("--mass-factor", type=float, default=1.0, help="gross mass / the vehicle's (default 1)")
     ap.add_argument("--out", required=True, help="value-function file to write (.npz)")
     ap.add_argument("--json", help="summary JSON (default: next to --out, .json)")
+    ap.add_argument("--recipe", choices=("landing", "flare"), default="landing",
+                    help="landing: EXACT_SPEC, the packaged members' (default); flare: FLARE_SPEC, 3.0 M nodes")
     add_problem_option(ap)
     args = ap.parse_args()
     problem = family_member_problem(args.wind, args.mass_factor, problem_from(ap, args))
@@ -41,8 +44,9 @@ def main() -> None:
         print(f"{rec.iteration:4d} {rec.kind:7s} rel {rec.rel_residual:.3e} drifts {rec.drift_evaluations:,} "
               f"{rec.wall_time_s:.1f} s (total {time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
 
-    vf = solve_to_file(problem, args.out, EXACT_SPEC, progress=report)
-    summary = {"wind_x_mps": args.wind, "mass_kg": problem.model.vehicle.mass, "problem_digest": problem.digest,
+    vf = solve_to_file(problem, args.out, EXACT_SPEC if args.recipe == "landing" else FLARE_SPEC, progress=report)
+    summary = {"recipe": args.recipe, "wind_x_mps": args.wind, "mass_kg": problem.model.vehicle.mass,
+               "problem_digest": problem.digest,
                "status": vf.status, "wall_time_s": time.perf_counter() - t0,
                "peak_memory_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
                "bellman_sweeps": sum(1 for x in vf.history if x.kind == "bellman"),

@@ -4,6 +4,7 @@ the full-grid semi-Lagrangian solution of the same scheme."""
 import numpy as np
 import pytest
 
+from autorot.dp import ftpolicy
 from autorot.dp.ftpolicy import APISettings, fit_policy_value, policy_transitions, sample_nodes, solve_api
 from autorot.dp.fullgrid import interpolate, solve_sl_policy_iteration
 from autorot.dp.semilag import SemiLagrangian, sl_fixed_policy
@@ -62,6 +63,61 @@ def test_fit_of_a_fixed_policy_at_full_rank_on_every_node_is_its_exact_value(cas
                                     relative=1.0 if kind == "relative" else None)  # fmt: skip
     assert np.max(np.abs(fit.to_full() - exact)) <= 1e-9 * np.max(np.abs(exact))
     assert history[-1] <= 1e-10
+
+
+def test_the_matrix_free_core_product_and_its_adjoint_and_diagonal_are_the_dense_rows():
+    # _values is linear in the core: <V G, s> = <G, V^T s> for random G and s, and the power-2 adjoint with
+    # unit weights is the diagonal of V^T V, all against the explicit rows (every entry a hat x left x right)
+    rng = np.random.default_rng(3)
+    grid = Grid(nodes=(np.linspace(0, 1, 5), np.linspace(0, 1, 6), np.linspace(0, 1, 4)))
+    pts = ftpolicy._Points(grid, rng.uniform(0, 1, (40, 3)))
+    k, shape = 1, (3, 6, 2)
+    left, right = rng.normal(size=(40, 3)), rng.normal(size=(40, 2))
+    rows = np.zeros((40,) + shape)
+    for i in range(40):
+        c, t = pts.cell[i, k], pts.t[i, k]
+        rows[i, :, c, :] += (1 - t) * np.outer(left[i], right[i])
+        rows[i, :, c + 1, :] += t * np.outer(left[i], right[i])
+    rows = rows.reshape(40, -1)
+    g, s = rng.normal(size=shape), rng.normal(size=40)
+    np.testing.assert_allclose(ftpolicy._values(pts, k, g, left, right), rows @ g.reshape(-1), rtol=1e-12)
+    np.testing.assert_allclose(ftpolicy._values_adjoint(pts, k, shape, left, right, s).reshape(-1), rows.T @ s,
+                               rtol=1e-12, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(ftpolicy._values_adjoint(pts, k, shape, left, right, np.ones(40), power=2).reshape(-1),
+                               np.diag(rows.T @ rows), rtol=1e-12)  # fmt: skip
+
+
+@pytest.mark.parametrize("objective", ["residual", "galerkin"])
+def test_the_krylov_core_solve_is_the_dense_one(objective):
+    # the same systems (up to the ridge's scale, negligible here), solved matrix-free to a tight tolerance: the
+    # fitted trains agree to the Krylov tolerance, at a binding rank and with every core updated twice
+    problem, grid, policy, scheme = CASES["lq"]
+    transform = ValueTransform(kind="log", scale=1.0)
+    x = _all_nodes(grid)
+    u = policy(x)
+    tr = policy_transitions(problem, x, u, scheme)
+    near = _fixed_policy_value(problem, grid, u, transform, scheme) + 0.05 * np.random.default_rng(2).normal(
+        size=grid.shape)  # fmt: skip
+    start = FunctionTrain.from_full(grid, near, r_max=3)
+    kw = dict(transform=transform, r_max=3, sweeps=2, ridge=1e-12, objective=objective)
+    dense, _ = fit_policy_value(start, tr, **kw)
+    krylov, _ = fit_policy_value(start, tr, **kw, core_solver="krylov", krylov_rtol=1e-12)
+    d = dense.to_full()
+    assert np.linalg.norm(krylov.to_full() - d) <= 1e-8 * np.linalg.norm(d)
+
+
+@pytest.mark.parametrize("objective", ["residual", "galerkin"])
+def test_a_krylov_fit_at_full_rank_on_every_node_is_the_exact_fixed_policy_value(objective):
+    problem, grid, policy, scheme = CASES["wall"]
+    transform = ValueTransform(kind="log", scale=1.0)
+    x = _all_nodes(grid)
+    u = policy(x)
+    exact = _fixed_policy_value(problem, grid, u, transform, scheme)
+    tr = policy_transitions(problem, x, u, scheme)
+    fit, _ = fit_policy_value(FunctionTrain.constant(grid, 0.0), tr, transform=transform, r_max=100, sweeps=8,
+                              ridge=1e-13, objective=objective, residual_sweeps=1, core_solver="krylov",
+                              krylov_rtol=1e-13)  # fmt: skip
+    assert np.max(np.abs(fit.to_full() - exact)) <= 1e-8 * np.max(np.abs(exact))
 
 
 def test_api_at_full_rank_reaches_the_full_grid_policy_iteration_fixed_point():
@@ -142,6 +198,10 @@ def test_api_settings_are_validated():
         APISettings(fit_space="w")
     with pytest.raises(ValueError, match="ridge = -1"):
         APISettings(ridge=-1.0)
+    with pytest.raises(ValueError, match="core_solver = 'lu'"):
+        APISettings(core_solver="lu")
+    with pytest.raises(ValueError, match=r"krylov_rtol = 0.0: must be in \(0, 1\)"):
+        APISettings(krylov_rtol=0.0)
     g = _grids(5)
     with pytest.raises(ValueError, match="another grid"):
         solve_api(LQPlusDecay(), g, initial=FunctionTrain.constant(_grids(4), 0.0))

@@ -99,6 +99,12 @@ class APISettings:
         ``"stored"``: the train holds ``transform(v)`` and each core update is a Gauss-Newton step (the module
         docstring); ``"value"``: the train holds v itself and the equation, linear in it, is weighted by
         ``1 / (transform.scale + v)`` at the current iterate (the same relative residual, reweighted per update).
+    core_solver : {"dense", "krylov"}
+        How each core's linear system is solved (:func:`fit_policy_value`): assembled and factored, or
+        matrix-free by GMRES / conjugate gradients started at the current core (``krylov_rtol`` relative
+        residual), whose products cost ``O(M r^2)`` instead of the dense system's ``O(M r^4 + (N_k r^2)^3)``.
+    krylov_rtol : float
+        Relative residual at which a ``"krylov"`` core solve stops.
     scheme, search, transform
         The semi-Lagrangian scheme, the control search and what the train stores (as FT-DP's settings).
     seed : int
@@ -113,6 +119,8 @@ class APISettings:
     objective: Literal["residual", "galerkin"] = "galerkin"
     residual_sweeps: int = 0
     fit_space: Literal["stored", "value"] = "stored"
+    core_solver: Literal["dense", "krylov"] = "dense"
+    krylov_rtol: float = 1e-6
     scheme: SemiLagrangian = field(default_factory=SemiLagrangian)
     search: ControlSearch = field(default_factory=ControlSearch)
     transform: ValueTransform = field(default_factory=ValueTransform)
@@ -131,6 +139,10 @@ class APISettings:
             raise ValueError(f"APISettings.objective = {self.objective!r}: expected 'residual' or 'galerkin'")
         if not (np.isfinite(self.ridge) and self.ridge >= 0):
             raise ValueError(f"APISettings.ridge = {self.ridge}: must be finite and >= 0")
+        if self.core_solver not in ("dense", "krylov"):
+            raise ValueError(f"APISettings.core_solver = {self.core_solver!r}: expected 'dense' or 'krylov'")
+        if not (np.isfinite(self.krylov_rtol) and 0 < self.krylov_rtol < 1):
+            raise ValueError(f"APISettings.krylov_rtol = {self.krylov_rtol}: must be in (0, 1)")
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -281,6 +293,63 @@ def _solve_core(pts_p: _Points, pts_q: _Points, k: int, shape: tuple[int, int, i
     return sol.reshape(n, r1, r2).transpose(1, 0, 2)
 
 
+def _values_adjoint(pts: _Points, k: int, shape: tuple[int, int, int], left: FloatArray, right: FloatArray,
+                    s: FloatArray, power: int = 1) -> FloatArray:  # fmt: skip
+    """The adjoint of :func:`_values` in the core: ``sum_i s_i d(W(x_i))/d core`` (shape ``(r1, n, r2)``). With
+    ``power=2`` the same sum of squared terms, ``sum_i s_i (hat_j(x_i) left_i[a] right_i[b])^2``: the diagonal
+    of the Gram matrix of :func:`_values` when ``s = 1`` (``s`` are then weights squared by the caller)."""
+    out = np.zeros(shape)
+    t = pts.t[:, k]
+    lp, rp = (left, right) if power == 1 else (left**2, right**2)
+    for j, rows in enumerate(pts.groups[k]):
+        if rows.size:
+            lo, hi = (1.0 - t[rows]) ** power, t[rows] ** power
+            lr, sr = lp[rows], s[rows]
+            out[:, j, :] += lr.T @ ((lo * sr)[:, None] * rp[rows])
+            out[:, j + 1, :] += lr.T @ ((hi * sr)[:, None] * rp[rows])
+    return out
+
+
+def _solve_core_iterative(pts_p: _Points, pts_q: _Points, k: int, shape: tuple[int, int, int], lp, rp, lq, rq,
+                          a: FloatArray, b: FloatArray, y: FloatArray, current: FloatArray, ridge: float,
+                          objective: str, rtol: float) -> FloatArray:  # fmt: skip
+    """:func:`_solve_core`'s system solved matrix-free by a Krylov method started at the current core: GMRES
+    for the projected (Galerkin) equation ``B^T (A G - y) + lambda (G - current) = 0``, conjugate gradients for
+    the normal equations of the residual (``A^T A``). Each product costs two passes over the samples,
+    ``O(M r1 r2)``, where the dense system costs ``O(M (r1 r2)^2)`` to assemble and ``O((n r1 r2)^3)`` to solve;
+    Jacobi-preconditioned by the diagonal of ``B^T B`` (the test functions' Gram matrix), which also scales
+    ``lambda`` (the dense solve scales it by the mean diagonal of its own matrix)."""
+    import scipy.sparse.linalg as spla
+
+    size = int(np.prod(shape))
+
+    def residual_part(g: FloatArray) -> FloatArray:
+        core = g.reshape(shape)
+        return a * _values(pts_p, k, core, lp, rp) - b * _values(pts_q, k, core, lq, rq)
+
+    def test_adjoint(r: FloatArray) -> FloatArray:  # B^T r, B the rows' terms at p (coefficient a)
+        return _values_adjoint(pts_p, k, shape, lp, rp, a * r).reshape(-1)
+
+    def full_adjoint(r: FloatArray) -> FloatArray:  # A^T r
+        return test_adjoint(r) - _values_adjoint(pts_q, k, shape, lq, rq, b * r).reshape(-1)
+
+    diag = _values_adjoint(pts_p, k, shape, lp, rp, a**2, power=2).reshape(-1)
+    if objective == "residual":
+        diag = diag + _values_adjoint(pts_q, k, shape, lq, rq, b**2, power=2).reshape(-1)
+    lam = ridge * max(float(np.mean(diag)), 1e-300)
+    adjoint = full_adjoint if objective == "residual" else test_adjoint
+    op = spla.LinearOperator((size, size), matvec=lambda g: adjoint(residual_part(g)) + lam * g, dtype=float)
+    prec_d = 1.0 / np.maximum(diag + lam, 1e-300)
+    prec = spla.LinearOperator((size, size), matvec=lambda g: prec_d * g, dtype=float)
+    cur = current.reshape(-1)
+    rhs = adjoint(y) + lam * cur
+    if objective == "residual":
+        sol, _info = spla.cg(op, rhs, x0=cur, rtol=rtol, maxiter=20 * 50, M=prec)
+    else:
+        sol, _info = spla.gmres(op, rhs, x0=cur, rtol=rtol, restart=50, maxiter=20, M=prec)
+    return sol.reshape(shape)
+
+
 def _values(pts: _Points, k: int, core: FloatArray, left: FloatArray, right: FloatArray) -> FloatArray:
     return np.einsum("bj,bj->b", _apply_core_left(pts, k, core, left), right)
 
@@ -333,7 +402,8 @@ def _rows(tr: PolicyTransitions, wp: FloatArray, wq: FloatArray, transform: Valu
 
 def fit_policy_value(train: FunctionTrain, tr: PolicyTransitions, *, transform: ValueTransform, r_max: int,
                      sweeps: int = 3, ridge: float = 1e-6, objective: str = "residual", residual_sweeps: int = 0,
-                     relative: float | None = None) -> tuple[FunctionTrain, list[float]]:  # fmt: skip
+                     relative: float | None = None, core_solver: str = "dense",
+                     krylov_rtol: float = 1e-6) -> tuple[FunctionTrain, list[float]]:  # fmt: skip
     """The train (stored function ``transform(v)``, ranks ``r_max``) that fits the fixed-policy Bellman equation
     ``tr`` by alternating least squares, started at ``train``.
 
@@ -342,6 +412,8 @@ def fit_policy_value(train: FunctionTrain, tr: PolicyTransitions, *, transform: 
     former (a Galerkin step minimises nothing: from a start far off, e.g. zero under the log transform, its
     first Gauss-Newton step can overshoot, where the least-squares one cannot increase its linearised residual).
     ``relative`` (identity ``transform`` only: the train holds v): weigh each row by ``1 / (relative + v)``.
+    ``core_solver``: ``"dense"`` assembles and factors each core's system; ``"krylov"`` solves it matrix-free
+    (:func:`_solve_core_iterative`, to ``krylov_rtol``), the route at ranks 30-40.
     Returns the fitted train and the RMS residual (relative to the value) at the samples after each core update.
     """
     grid = train.grid
@@ -364,8 +436,12 @@ def fit_policy_value(train: FunctionTrain, tr: PolicyTransitions, *, transform: 
             wp = _values(pp, k, cores[k], lp[k], rp[k])
             wq = _values(pq, k, cores[k], lq[k], rq[k])
             a, b, y, _res = _rows(tr, wp, wq, transform, relative)
-            core = _solve_core(pp, pq, k, cores[k].shape, lp[k], rp[k], lq[k], rq[k], a, b, y, cores[k], ridge,
-                               kind)  # fmt: skip
+            if core_solver == "krylov":
+                core = _solve_core_iterative(pp, pq, k, cores[k].shape, lp[k], rp[k], lq[k], rq[k], a, b, y,
+                                             cores[k], ridge, kind, krylov_rtol)  # fmt: skip
+            else:
+                core = _solve_core(pp, pq, k, cores[k].shape, lp[k], rp[k], lq[k], rq[k], a, b, y, cores[k],
+                                   ridge, kind)  # fmt: skip
             forward = step < d - 1  # left to right: orthogonalise the core and pass its R on
             if forward:
                 r1, n, r2 = core.shape
@@ -467,7 +543,9 @@ def solve_api(problem: ControlProblem, grid: Grid, *, initial: FunctionTrain, st
             train, fit = fit_policy_value(train, tr, transform=held, r_max=settings.r_max, relative=relative,
                                           sweeps=settings.als_sweeps, ridge=settings.ridge,
                                           objective=settings.objective,
-                                          residual_sweeps=settings.residual_sweeps)  # fmt: skip
+                                          residual_sweeps=settings.residual_sweeps,
+                                          core_solver=settings.core_solver,
+                                          krylov_rtol=settings.krylov_rtol)  # fmt: skip
             if not all(np.isfinite(fit)):
                 status = APIStatus.NOT_FINITE
                 break
