@@ -81,6 +81,7 @@ def test_the_matrix_free_core_product_and_its_adjoint_and_diagonal_are_the_dense
     rows = rows.reshape(40, -1)
     g, s = rng.normal(size=shape), rng.normal(size=40)
     np.testing.assert_allclose(ftpolicy._values(pts, k, g, left, right), rows @ g.reshape(-1), rtol=1e-12)
+    np.testing.assert_allclose(ftpolicy._values_fast(pts, k, g, left, right), rows @ g.reshape(-1), rtol=1e-12)
     np.testing.assert_allclose(ftpolicy._values_adjoint(pts, k, shape, left, right, s).reshape(-1), rows.T @ s,
                                rtol=1e-12, atol=1e-12)  # fmt: skip
     np.testing.assert_allclose(ftpolicy._values_adjoint(pts, k, shape, left, right, np.ones(40), power=2).reshape(-1),

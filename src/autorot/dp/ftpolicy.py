@@ -48,6 +48,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
+import numba
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
@@ -299,14 +300,56 @@ def _values_adjoint(pts: _Points, k: int, shape: tuple[int, int, int], left: Flo
     ``power=2`` the same sum of squared terms, ``sum_i s_i (hat_j(x_i) left_i[a] right_i[b])^2``: the diagonal
     of the Gram matrix of :func:`_values` when ``s = 1`` (``s`` are then weights squared by the caller)."""
     out = np.zeros(shape)
-    t = pts.t[:, k]
-    lp, rp = (left, right) if power == 1 else (left**2, right**2)
-    for j, rows in enumerate(pts.groups[k]):
-        if rows.size:
-            lo, hi = (1.0 - t[rows]) ** power, t[rows] ** power
-            lr, sr = lp[rows], s[rows]
-            out[:, j, :] += lr.T @ ((lo * sr)[:, None] * rp[rows])
-            out[:, j + 1, :] += lr.T @ ((hi * sr)[:, None] * rp[rows])
+    _adjoint_kernel(np.ascontiguousarray(pts.cell[:, k]), np.ascontiguousarray(pts.t[:, k]),
+                    np.ascontiguousarray(left), np.ascontiguousarray(right), np.ascontiguousarray(s, dtype=float),
+                    power, out)  # fmt: skip
+    return out
+
+
+@numba.njit(cache=True)
+def _values_kernel(cell, t, left, core, right, out):  # pragma: no cover - compiled
+    """``out[i] = left_i ((1 - t_i) core[:, c_i, :] + t_i core[:, c_i + 1, :]) right_i``: :func:`_values`."""
+    r1, r2 = core.shape[0], core.shape[2]
+    for i in range(cell.shape[0]):
+        c, w = cell[i], t[i]
+        acc = 0.0
+        for a in range(r1):
+            la = left[i, a]
+            if la == 0.0:
+                continue
+            s0 = 0.0
+            s1 = 0.0
+            for b in range(r2):
+                s0 += core[a, c, b] * right[i, b]
+                s1 += core[a, c + 1, b] * right[i, b]
+            acc += la * ((1.0 - w) * s0 + w * s1)
+        out[i] = acc
+
+
+@numba.njit(cache=True)
+def _adjoint_kernel(cell, t, left, right, s, power, out):  # pragma: no cover - compiled
+    """``out[:, c_i, :] += s_i hat (left_i right_i^T)^power`` over the samples: :func:`_values_adjoint`."""
+    r1, r2 = left.shape[1], right.shape[1]
+    for i in range(cell.shape[0]):
+        c, w = cell[i], t[i]
+        lo, hi = (1.0 - w) * s[i], w * s[i]
+        if power == 2:
+            lo, hi = (1.0 - w) ** 2 * s[i], w**2 * s[i]
+        for a in range(r1):
+            la = left[i, a] if power == 1 else left[i, a] ** 2
+            if la == 0.0:
+                continue
+            for b in range(r2):
+                rb = right[i, b] if power == 1 else right[i, b] ** 2
+                out[a, c, b] += lo * la * rb
+                out[a, c + 1, b] += hi * la * rb
+
+
+def _values_fast(pts: _Points, k: int, core: FloatArray, left: FloatArray, right: FloatArray) -> FloatArray:
+    """:func:`_values` by the compiled loop (the Krylov solve's product; the same sums in another order)."""
+    out = np.empty(pts.n)
+    _values_kernel(np.ascontiguousarray(pts.cell[:, k]), np.ascontiguousarray(pts.t[:, k]), left,
+                   np.ascontiguousarray(core), right, out)  # fmt: skip
     return out
 
 
@@ -323,9 +366,11 @@ def _solve_core_iterative(pts_p: _Points, pts_q: _Points, k: int, shape: tuple[i
 
     size = int(np.prod(shape))
 
+    lp, rp, lq, rq = (np.ascontiguousarray(m) for m in (lp, rp, lq, rq))
+
     def residual_part(g: FloatArray) -> FloatArray:
         core = g.reshape(shape)
-        return a * _values(pts_p, k, core, lp, rp) - b * _values(pts_q, k, core, lq, rq)
+        return a * _values_fast(pts_p, k, core, lp, rp) - b * _values_fast(pts_q, k, core, lq, rq)
 
     def test_adjoint(r: FloatArray) -> FloatArray:  # B^T r, B the rows' terms at p (coefficient a)
         return _values_adjoint(pts_p, k, shape, lp, rp, a * r).reshape(-1)
