@@ -278,6 +278,9 @@ def test_track_help_names_the_reference_sources():
         (["track", "--case", "1", "--feedback", "--reference", "direct"], "--reference direct does not apply"),
         (["track", "--case", "1", "--rotor-floor", "0"], "--rotor-floor 0: must be in (0, 100]"),
         (["track", "--case", "1", "--rotor-floor", "nan"], "nan"),
+        (["track", "--case", "1", "--wind", "7"], "wind_x = 7.0 m/s: the value functions cover [-5, 5] m/s"),
+        (["track", "--case", "1", "--feedback", "--mass", "5400"], "--mass 5400 kg: the value functions cover"),
+        (["track", "--case", "1", "--mass", "-1"], "--mass -1 kg: must be positive"),
     ],
 )
 def test_track_bad_input_is_one_line_and_nonzero(capsys, argv, needle):
@@ -299,6 +302,22 @@ def test_track_feedback_lands_case_6a_json_and_plot(capsys, tmp_path):
     code, out, err = run(capsys, "track", "--case", "6a", "--feedback", "--rotor-floor", "70")
     assert code == 3, err  # computed, but not a safe landing
     assert out.startswith("NOT a safe landing") and "(floor 70 %)" in out  # the rotor ends near 61 %
+
+
+def test_track_in_a_wind_flies_the_6dof_model_in_it(capsys):
+    # --wind / --mass: the family's value told the wind and mass, the 6-DOF model at that mass in that wind
+    # (the entry's physics: tests/analysis/test_fly.py); a headwind changes the flight, ADRC and feedback both
+    flights = {}
+    for extra in ([], ["--wind", "-5", "--mass", "4700"]):
+        for mode in ([], ["--feedback"]):
+            code, out, err = run(capsys, "track", "--case", "6a", *mode, *extra, "--json")
+            r = json.loads(out)
+            assert code == (0 if r["landed_safely"] else 3), err
+            assert r["touchdown"] is not None
+            flights[(bool(extra), bool(mode))] = r
+    for mode in (False, True):
+        assert flights[(True, mode)]["touchdown"] != flights[(False, mode)]["touchdown"]
+        assert flights[(True, mode)]["sim_time_s"] != flights[(False, mode)]["sim_time_s"]
 
 
 def test_hv_by_the_direct_method(capsys):

@@ -791,12 +791,15 @@ def _gains_for(path: str | None):
 
 def _cmd_track(args: argparse.Namespace) -> int:
     from .analysis.fly import plan_and_track
+    from .io import family_member_problem
     from .planning.planner import check_initial_state
 
     problem = _problem(args.vehicle, args.touchdown)
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)  # before any slow work
     _check_replan_rate(args.replan_rate)
     limits = _limits_for(args.rotor_floor)
+    # --wind / --mass: the planner is told them, and the 6-DOF model flies at that mass in that steady wind
+    problem = family_member_problem(args.wind, _mass_factor(args, problem), problem)
     if args.feedback:
         return _cmd_track_feedback(args, problem, x0, limits)
     if args.replan_rate is not None and args.reference != "ftdp":
@@ -806,7 +809,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     if args.preset != "problem" and args.reference != "direct":
         raise UserError(f"--preset {args.preset} is for --reference direct")
     gains = _gains_for(args.gains)  # before any slow work
-    value = _value_for(problem, args.value, "track")[0] if args.reference == "ftdp" else None
+    value = _planning_problem_and_policy(args, "track")[1] if args.reference == "ftdp" else None
     solver = None
     if args.preset != "problem":
         _require_casadi("reference 'direct'")
@@ -877,11 +880,20 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> int:
         if bad:
             raise UserError(f"--feedback flies the value function itself; {flag} does not apply")
     gains = _gains_for(args.gains)  # before any slow work
-    policy, _ = _value_for(problem, args.value, "track")
+    _, policy, _ = _planning_problem_and_policy(args, "track")
     vehicle = problem.model.vehicle
-    result = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), gains=gains, safe=limits,
-                          rotor_fraction=float(x0[5]) / vehicle.rotor_speed_nominal,
-                          model=_model_6dof(vehicle, args.no_ground_effect))  # fmt: skip
+    model = _model_6dof(vehicle, args.no_ground_effect)
+    if problem.model.wind_x != 0.0:
+        from .analysis.fly import FlyError, entry_in_wind
+
+        try:
+            trim, x6, wind = entry_in_wind(model, x0, problem.model.wind_x, vehicle.rotor_speed_nominal)
+        except FlyError as exc:
+            raise UserError(str(exc)) from None
+        result = fly_feedback(policy, vehicle, x0=x6, trim=trim, wind=wind, gains=gains, safe=limits, model=model)
+    else:
+        result = fly_feedback(policy, vehicle, speed=float(x0[1]), height=-float(x0[0]), gains=gains, safe=limits,
+                              rotor_fraction=float(x0[5]) / vehicle.rotor_speed_nominal, model=model)  # fmt: skip
     writes = []
     if args.plot:
         from .plotting import plot_feedback
@@ -942,6 +954,7 @@ def _add_track(sub) -> None:
                         "touchdown pitch <= 3 deg, for the 6-DOF rotor and tail wheel)")  # fmt: skip
     p.add_argument("--vehicle", default="s58", help="vehicle name or TOML file (default s58)")
     _add_touchdown(p)
+    _add_air(p)
     p.add_argument("--replan-rate", type=_finite_float, metavar="HZ",
                    help="--reference ftdp: replan from the current 6-DOF state at this rate while tracking "
                         "(1-100 Hz; default: fly the first plan open loop)")  # fmt: skip

@@ -176,3 +176,24 @@ def test_replanning_adopts_landing_plans_at_its_rate_while_tracking(model, trim2
 def test_replanning_is_refused_for_the_direct_reference():
     with pytest.raises(FlyError, match="replanning is for the 'ftdp' reference"):
         plan_and_track(CASE_6DOF, PROBLEM, reference="direct", replan_rate_hz=10.0)
+
+
+@pytest.mark.parametrize("wind", [-4.0, 3.0])
+def test_an_entry_in_a_steady_wind_is_trimmed_through_the_air_and_moves_over_the_ground(model, wind):
+    # the 3-DOF state is ground-relative: the 6-DOF entry is the power-on trim at the air speed v_x - W, its
+    # inertial (ground) velocity that air velocity plus the wind, its wheel at the height, its rotor at x0's
+    from autorot.analysis.fly import entry_in_wind
+    from autorot.sim6dof import State, lowest_wheel_height
+    from autorot.sim6dof.rigid_body import quat_to_dcm
+
+    x0 = CASE_6DOF.copy()
+    trim, x, w = entry_in_wind(model, x0, wind, PROBLEM.model.vehicle.rotor_speed_nominal)
+    assert trim.converged and trim.speed == pytest.approx(x0[1] - wind, abs=1e-12)
+    c_eb = quat_to_dcm(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
+    ground = c_eb @ x[State.U : State.W + 1]  # earth axes (north, east, down)
+    air = c_eb @ trim.state[State.U : State.W + 1]
+    np.testing.assert_allclose(ground, air + np.array([wind, 0.0, 0.0]), atol=1e-9)
+    assert ground[0] == pytest.approx(x0[1], abs=0.05)  # level trim: nearly all of the speed is along the track
+    assert lowest_wheel_height(x, model.gear) == pytest.approx(-x0[0], abs=1e-9)  # the wheel at the height
+    assert x[State.OMEGA] == pytest.approx(x0[5], rel=1e-12)
+    np.testing.assert_array_equal(w(3.0), [wind, 0.0, 0.0])

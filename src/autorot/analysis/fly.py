@@ -33,11 +33,12 @@ from ..dp import Problem
 from ..ft import FunctionTrain
 from ..planning import Trajectory
 from ..planning.planner import check_initial_state, plan
-from ..sim6dof import HelicopterModel, TrimResult
+from ..sim6dof import HelicopterModel, State, TrimResult, initial_state, trim_level_flight
+from ..sim6dof.rigid_body import quat_to_dcm
 from ..tracking.replan import Replanner
 from ..tracking.tracker import SafeLandingLimits, TrackerGains, TrackResult, track
 
-__all__ = ["REFERENCES", "FlyError", "FlyResult", "plan_and_track", "plan_reference"]
+__all__ = ["REFERENCES", "FlyError", "FlyResult", "entry_in_wind", "plan_and_track", "plan_reference"]
 
 #: Reference sources of :func:`plan_and_track`, the default first (the paper's pipeline).
 REFERENCES: tuple[str, str] = ("ftdp", "direct")
@@ -142,6 +143,29 @@ def plan_reference(
     return result.trajectory, bool(result.landed_safely), time.perf_counter() - t0
 
 
+def entry_in_wind(model: HelicopterModel, x0: np.ndarray, wind_x: float, rotor_speed_nominal: float):
+    """The 6-DOF entry of the 3-DOF state ``x0`` (ground-relative) in a steady along-track wind ``wind_x`` (m/s,
+    tailwind positive; the flight is northwards): ``(trim, x, wind)``, the power-on level trim at the air speed
+    ``v_x - wind_x``, the 6-DOF state with its lowest wheel at the height and its rotor at ``x0``'s speed, moving
+    over the ground at the air velocity plus the wind, and the wind as ``wind(t) -> (north, east, down)``.
+
+    A trim that does not converge raises :class:`FlyError` (one line)."""
+    air = float(x0[1]) - float(wind_x)
+    trim = trim_level_flight(model, air)
+    if not trim.converged:
+        raise FlyError(f"6-DOF trim at {air:g} m/s through the air (ground speed {float(x0[1]):g} m/s, wind "
+                       f"{wind_x:+g} m/s) did not converge ({trim.status.value})")  # fmt: skip
+    x = initial_state(model, trim, -float(x0[0]), float(x0[5]) / rotor_speed_nominal)
+    steady = np.array([float(wind_x), 0.0, 0.0])
+    c_eb = quat_to_dcm(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
+    x[State.U : State.W + 1] += c_eb.T @ steady  # trimmed relative to the air: inertial = air + wind
+
+    def wind(_t: float) -> np.ndarray:
+        return steady.copy()
+
+    return trim, x, wind
+
+
 def plan_and_track(
     x0: np.ndarray,
     problem: Problem | None = None,
@@ -165,7 +189,9 @@ def plan_and_track(
     x0 : ndarray, shape (6,)
         3-DOF initial state, SI.
     problem : Problem, optional
-        Default ``Problem()`` (the S-58 and the default weights).
+        Default ``Problem()`` (the S-58 and the default weights). Its model's vehicle (mass) is the 6-DOF
+        model's, and its steady along-track wind ``model.wind_x`` blows in the 6-DOF flight too
+        (:func:`entry_in_wind`: trimmed relative to the air at the entry).
     reference, value, direct_solver
         See :func:`plan_reference`.
     gains : TrackerGains, optional
@@ -197,7 +223,13 @@ def plan_and_track(
         model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
         replanner = Replanner(FTDPPlanner(problem=problem, value=value).greedy(), model, replan_rate_hz,
                               height=problem.model.options.touchdown)
+    windy = {}
+    if problem.model.wind_x != 0.0:  # the 6-DOF flies in the wind the plan was made for
+        model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
+        trim, x6, wind = entry_in_wind(model, trajectory.x[0], problem.model.wind_x,
+                                       problem.model.vehicle.rotor_speed_nominal)  # fmt: skip
+        windy = {"x0": x6, "wind": wind}
     tracked = track(trajectory, problem.model.vehicle, gains=gains, model=model, trim=trim, replanner=replanner,
-                    safe=safe)
+                    safe=safe, **windy)
     return FlyResult(reference=reference, initial_state=np.asarray(trajectory.x[0], dtype=float),
                      reference_landed_safely=safe3, plan_time_s=t_plan, tracked=tracked)  # fmt: skip
