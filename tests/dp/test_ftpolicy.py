@@ -88,18 +88,22 @@ def test_the_matrix_free_core_product_and_its_adjoint_and_diagonal_are_the_dense
                                np.diag(rows.T @ rows), rtol=1e-12)  # fmt: skip
 
 
+def _log_fixed_policy_case(case):
+    """(grid, log transform, the rows at every node, the exact fixed-policy stored value) of a CASES entry."""
+    problem, grid, policy, scheme = CASES[case]
+    transform = ValueTransform(kind="log", scale=1.0)
+    x = _all_nodes(grid)
+    u = policy(x)
+    exact = _fixed_policy_value(problem, grid, u, transform, scheme)
+    return grid, transform, policy_transitions(problem, x, u, scheme), exact
+
+
 @pytest.mark.parametrize("objective", ["residual", "galerkin"])
 def test_the_krylov_core_solve_is_the_dense_one(objective):
     # the same systems (up to the ridge's scale, negligible here), solved matrix-free to a tight tolerance: the
     # fitted trains agree to the Krylov tolerance, at a binding rank and with every core updated twice
-    problem, grid, policy, scheme = CASES["lq"]
-    transform = ValueTransform(kind="log", scale=1.0)
-    x = _all_nodes(grid)
-    u = policy(x)
-    tr = policy_transitions(problem, x, u, scheme)
-    near = _fixed_policy_value(problem, grid, u, transform, scheme) + 0.05 * np.random.default_rng(2).normal(
-        size=grid.shape)  # fmt: skip
-    start = FunctionTrain.from_full(grid, near, r_max=3)
+    grid, transform, tr, exact = _log_fixed_policy_case("lq")
+    start = FunctionTrain.from_full(grid, exact + 0.05 * np.random.default_rng(2).normal(size=grid.shape), r_max=3)
     kw = dict(transform=transform, r_max=3, sweeps=2, ridge=1e-12, objective=objective)
     dense, _ = fit_policy_value(start, tr, **kw)
     krylov, _ = fit_policy_value(start, tr, **kw, core_solver="krylov", krylov_rtol=1e-12)
@@ -109,12 +113,7 @@ def test_the_krylov_core_solve_is_the_dense_one(objective):
 
 @pytest.mark.parametrize("objective", ["residual", "galerkin"])
 def test_a_krylov_fit_at_full_rank_on_every_node_is_the_exact_fixed_policy_value(objective):
-    problem, grid, policy, scheme = CASES["wall"]
-    transform = ValueTransform(kind="log", scale=1.0)
-    x = _all_nodes(grid)
-    u = policy(x)
-    exact = _fixed_policy_value(problem, grid, u, transform, scheme)
-    tr = policy_transitions(problem, x, u, scheme)
+    grid, transform, tr, exact = _log_fixed_policy_case("wall")
     fit, _ = fit_policy_value(FunctionTrain.constant(grid, 0.0), tr, transform=transform, r_max=100, sweeps=8,
                               ridge=1e-13, objective=objective, residual_sweeps=1, core_solver="krylov",
                               krylov_rtol=1e-13)  # fmt: skip
