@@ -33,8 +33,7 @@ from ..dp import Problem
 from ..ft import FunctionTrain
 from ..planning import Trajectory
 from ..planning.planner import check_initial_state, plan
-from ..sim6dof import HelicopterModel, State, TrimResult, initial_state, trim_level_flight
-from ..sim6dof.rigid_body import quat_to_dcm
+from ..sim6dof import HelicopterModel, TrimResult, initial_state, trim_level_flight
 from ..tracking.replan import Replanner
 from ..tracking.tracker import SafeLandingLimits, TrackerGains, TrackResult, track
 
@@ -155,10 +154,8 @@ def entry_in_wind(model: HelicopterModel, x0: np.ndarray, wind_x: float, rotor_s
     if not trim.converged:
         raise FlyError(f"6-DOF trim at {air:g} m/s through the air (ground speed {float(x0[1]):g} m/s, wind "
                        f"{wind_x:+g} m/s) did not converge ({trim.status.value})")  # fmt: skip
-    x = initial_state(model, trim, -float(x0[0]), float(x0[5]) / rotor_speed_nominal)
     steady = np.array([float(wind_x), 0.0, 0.0])
-    c_eb = quat_to_dcm(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
-    x[State.U : State.W + 1] += c_eb.T @ steady  # trimmed relative to the air: inertial = air + wind
+    x = initial_state(model, trim, -float(x0[0]), float(x0[5]) / rotor_speed_nominal, earth_velocity=steady)
 
     def wind(_t: float) -> np.ndarray:
         return steady.copy()

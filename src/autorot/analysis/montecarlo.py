@@ -62,7 +62,6 @@ from ..planning import Trajectory
 from ..planning.policy import ValuePolicy
 from ..planning.repair import RolloutRepair
 from ..sim6dof import FrozenControls, HelicopterModel, Mode, Simulator, State, initial_state, trim_level_flight
-from ..sim6dof.rigid_body import quat_to_dcm
 from ..tracking.feedback import FeedbackOptions, fly_feedback
 from ..tracking.replan import Replanner, three_dof_state
 from ..tracking.tracker import SafeLandingLimits, TrackerError, TrackerGains, load_gains, track
@@ -546,10 +545,9 @@ class ClosedLoopFlight:
         if not trim.converged:
             return RunOutcome(index=run.index, landed_safely=False, cause="trim", message=trim.status.value,
                               wall_time=time.perf_counter() - t_start)  # fmt: skip
-        x = initial_state(model, trim, run.height, run.rotor_fraction)
-        c_eb = quat_to_dcm(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
         # trimmed relative to the air: the inertial velocity is the air-relative one plus the wind at t = 0
-        x[State.U : State.W + 1] += c_eb.T @ (run.wind(0.0) + np.array([0.0, 0.0, run.vz]))
+        x = initial_state(model, trim, run.height, run.rotor_fraction,
+                          earth_velocity=run.wind(0.0) + np.array([0.0, 0.0, run.vz]))  # fmt: skip
         x[State.Q] += run.q
         min_rotor = math.inf
         if run.delay > 0.0:

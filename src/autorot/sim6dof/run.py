@@ -21,6 +21,7 @@ import numpy as np
 
 from ..vehicle import Vehicle
 from .helicopter import HelicopterModel, ModelConfig
+from .rigid_body import quat_to_dcm
 from .simulator import (
     Controller,
     ControlSchedule,
@@ -101,16 +102,24 @@ class SimResult:
         return self.history.to_csv(path)
 
 
-def initial_state(model: HelicopterModel, trim: TrimResult, height_m: float, rotor_fraction: float = 1.0) -> np.ndarray:
+def initial_state(model: HelicopterModel, trim: TrimResult, height_m: float, rotor_fraction: float = 1.0,
+                  earth_velocity: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
     """The trimmed state placed with its lowest wheel ``height_m`` above the ground at the origin, its rotor at
     ``rotor_fraction`` of the trim's speed (an entry at reduced rotor speed: the power-on trim, slowed at the
-    engine failure; the paper's 95 / 90 % cases 6b, 6c)."""
+    engine failure; the paper's 95 / 90 % cases 6b, 6c).
+
+    ``earth_velocity`` (north, east, down, m/s) is added to the trim's velocity: the trim is relative to the air,
+    so in a wind the state moves over the ground at the air velocity plus the wind (and any other offset the
+    caller adds, e.g. an entry descent rate)."""
     x = trim.state.copy()
     x[State.OMEGA] *= rotor_fraction
     x[State.X] = 0.0
     x[State.Y] = 0.0
     x[State.Z] = 0.0
     x[State.Z] = lowest_wheel_height(x, model.gear) - height_m
+    if earth_velocity is not None:
+        c_eb = quat_to_dcm(np.ascontiguousarray(x[State.Q0 : State.Q3 + 1]))
+        x[State.U : State.W + 1] += c_eb.T @ np.asarray(earth_velocity, dtype=float)
     return x
 
 
