@@ -347,27 +347,33 @@ def _mass_factor(args: argparse.Namespace, problem) -> float:
     return mass / problem.model.vehicle.mass
 
 
-def _planning_problem_and_policy(args: argparse.Namespace, command: str):
-    """``(problem, policy, method)`` for ``args``: the default problem and value, or at ``--wind``/``--mass`` the
-    packaged family's (exact DP members; or ``--value``, a file solved for that wind and mass), and the name of
-    the method that made the value (:func:`_value_for`)."""
-    from .io import ValueFamily, family_member_problem
+def _air_problem(args: argparse.Namespace, base) -> tuple[object, float]:
+    """``(problem, mass factor)``: ``base`` with ``--wind`` and ``--mass``. Without ``--value`` the packaged
+    family is what will plan, so the mass is checked in kg against its members here, before any work (the
+    wind is checked when the family is read)."""
+    from .io import FAMILY_MASS_FACTORS, family_member_problem
 
-    problem = _problem(args.vehicle, args.touchdown)
-    factor = _mass_factor(args, problem)
-    if args.wind == 0.0 and factor == 1.0:
-        return problem, *_value_for(problem, args.value, command)
-    if args.value is not None:
-        problem = family_member_problem(args.wind, factor, problem)
-        return problem, *_value_for(problem, args.value, command)
-    family = ValueFamily.packaged(problem)
-    mass = factor * problem.model.vehicle.mass
-    masses = [m * problem.model.vehicle.mass for m in family.mass_factors]
-    if not masses[0] * (1 - 1e-12) <= mass <= masses[-1] * (1 + 1e-12):
-        raise UserError(f"--mass {mass:g} kg: the value functions cover [{masses[0]:g}, {masses[-1]:g}] kg "
-                        f"(members at {', '.join(f'{m:g}' for m in masses)} kg)")  # fmt: skip
-    factor = min(max(factor, family.mass_factors[0]), family.mass_factors[-1])  # a kg rounding at an end member
-    return family.problem(args.wind, factor), family.policy(args.wind, factor), "exact DP"
+    factor = _mass_factor(args, base)
+    if args.value is None and (args.wind != 0.0 or factor != 1.0):
+        kg = base.model.vehicle.mass
+        lo, hi = FAMILY_MASS_FACTORS[0], FAMILY_MASS_FACTORS[-1]
+        if not lo * (1 - 1e-12) <= factor <= hi * (1 + 1e-12):
+            raise UserError(f"--mass {args.mass:g} kg: the value functions cover [{lo * kg:g}, {hi * kg:g}] kg "
+                            f"(members at {', '.join(f'{m * kg:g}' for m in FAMILY_MASS_FACTORS)} kg)")  # fmt: skip
+        factor = min(max(factor, lo), hi)  # a kg rounding at an end member
+    return family_member_problem(args.wind, factor, base), factor
+
+
+def _planning_policy(args: argparse.Namespace, base, air: tuple[object, float], command: str):
+    """``(policy, method)`` for ``air = (problem, mass factor)`` of :func:`_air_problem` from ``base``: the
+    default value (or ``--value``) in still air at the vehicle's mass or with ``--value``, else the packaged
+    family's blend at ``--wind`` and that mass (exact DP members); ``method`` as :func:`_value_for`'s."""
+    from .io import ValueFamily
+
+    problem, factor = air
+    if args.value is not None or (args.wind == 0.0 and factor == 1.0):
+        return _value_for(problem, args.value, command)
+    return ValueFamily.packaged(base).policy(args.wind, factor), "exact DP"
 
 
 def _problem(vehicle: str, touchdown: str):
@@ -613,7 +619,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .planning.planner import check_initial_state, plan
     from .planning.repair import RolloutRepair
 
-    problem, policy, _ = _planning_problem_and_policy(args, "plan")
+    base = _problem(args.vehicle, args.touchdown)
+    air = _air_problem(args, base)
+    problem = air[0]
+    policy, _ = _planning_policy(args, base, air, "plan")
     x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)
     result = plan(x0, problem, policy, repair_with=None if args.no_repair else RolloutRepair())
     writes = []
@@ -700,18 +709,17 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     _require_casadi("the direct method")
     from .analysis.compare import check_state, compare
     from .baselines.direct import DirectOptions, DirectSolver, SolverUnavailableError
-    from .io import family_member_problem
 
     base = _problem(args.vehicle, args.touchdown)
     options = DirectOptions(solver=args.solver, intervals=args.intervals)
     x0 = check_state(_initial_state(args, base.model.vehicle), base, options)  # before any slow work
-    # both methods on the model with --wind / --mass (the same problem the value family is read at)
-    air = family_member_problem(args.wind, _mass_factor(args, base), base)
+    air = _air_problem(args, base)  # both methods on the model with --wind / --mass
+    problem = air[0]
     try:
-        solver = DirectSolver(air, options)
+        solver = DirectSolver(problem, options)
     except SolverUnavailableError as exc:
         raise UserError(f"--solver {args.solver}: {exc}") from None
-    problem, policy, method = _planning_problem_and_policy(args, "compare")
+    policy, method = _planning_policy(args, base, air, "compare")
     result = compare(x0, problem, policy, solver=solver, warm_start=args.warm_start)
     writes = []
     if args.plot:
@@ -791,17 +799,17 @@ def _gains_for(path: str | None):
 
 def _cmd_track(args: argparse.Namespace) -> int:
     from .analysis.fly import plan_and_track
-    from .io import family_member_problem
     from .planning.planner import check_initial_state
 
-    problem = _problem(args.vehicle, args.touchdown)
-    x0 = check_initial_state(_initial_state(args, problem.model.vehicle), problem)  # before any slow work
+    base = _problem(args.vehicle, args.touchdown)
+    x0 = check_initial_state(_initial_state(args, base.model.vehicle), base)  # before any slow work
     _check_replan_rate(args.replan_rate)
     limits = _limits_for(args.rotor_floor)
     # --wind / --mass: the planner is told them, and the 6-DOF model flies at that mass in that steady wind
-    problem = family_member_problem(args.wind, _mass_factor(args, problem), problem)
+    air = _air_problem(args, base)
+    problem = air[0]
     if args.feedback:
-        return _cmd_track_feedback(args, problem, x0, limits)
+        return _cmd_track_feedback(args, base, air, x0, limits)
     if args.replan_rate is not None and args.reference != "ftdp":
         raise UserError("--replan-rate is for --reference ftdp (a direct solve takes ~1 s)")
     if args.reference == "direct" and args.value is not None:
@@ -809,7 +817,7 @@ def _cmd_track(args: argparse.Namespace) -> int:
     if args.preset != "problem" and args.reference != "direct":
         raise UserError(f"--preset {args.preset} is for --reference direct")
     gains = _gains_for(args.gains)  # before any slow work
-    value = _planning_problem_and_policy(args, "track")[1] if args.reference == "ftdp" else None
+    value = _planning_policy(args, base, air, "track")[0] if args.reference == "ftdp" else None
     solver = None
     if args.preset != "problem":
         _require_casadi("reference 'direct'")
@@ -870,8 +878,10 @@ def _limits_for(rotor_floor_pct: float):
     return SafeLandingLimits(rotor=rotor_floor_pct / 100.0)
 
 
-def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> int:
-    """``autorot track --feedback``: the value function's greedy policy as feedback on the 6-DOF model."""
+def _cmd_track_feedback(args: argparse.Namespace, base, air: tuple[object, float], x0, limits) -> int:
+    """``autorot track --feedback``: the value function's greedy policy as feedback on the 6-DOF model, in the
+    wind and at the mass of ``air`` (:func:`_air_problem`)."""
+    problem = air[0]
     from .planning.planner import plan
     from .tracking.feedback import fly_feedback
 
@@ -880,7 +890,7 @@ def _cmd_track_feedback(args: argparse.Namespace, problem, x0, limits) -> int:
         if bad:
             raise UserError(f"--feedback flies the value function itself; {flag} does not apply")
     gains = _gains_for(args.gains)  # before any slow work
-    _, policy, _ = _planning_problem_and_policy(args, "track")
+    policy, _ = _planning_policy(args, base, air, "track")
     vehicle = problem.model.vehicle
     model = _model_6dof(vehicle, args.no_ground_effect)
     if problem.model.wind_x != 0.0:
