@@ -15,6 +15,7 @@ Writes benchmarks/results/tt_rank_landings.json.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -23,20 +24,10 @@ import numpy as np
 
 from autorot.dp import Problem
 from autorot.io import PACKAGED_VALUE, load_value, write_text_atomic
-from autorot.planning.cases import CASES, case_state
-from autorot.planning.planner import plan
-from autorot.planning.policy import ValuePolicy
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from envelope import envelope_states  # noqa: E402
-
-
-def landings(problem: Problem, policy: ValuePolicy, states: np.ndarray) -> tuple[int, int]:
-    """(greedy starts landed of the 8, greedy envelope states landed)."""
-    veh = problem.model.vehicle
-    starts = sum(plan(case_state(c, veh), problem, policy, repair_with=None).landed_safely for c in CASES)
-    env = sum(plan(x, problem, policy, repair_with=None).landed_safely for x in states)
-    return int(starts), int(env)
+from ft_landing import greedy_landings  # noqa: E402
 
 
 def main() -> None:
@@ -54,13 +45,12 @@ def main() -> None:
     for r in [int(x) for x in args.ranks.split(",")] + [max(vf.value.ranks)]:
         train = vf.value if r >= max(vf.value.ranks) else vf.value.round(0.0, r)
         dist = float(np.linalg.norm(train.to_full() - full) / np.linalg.norm(full))
-        policy = ValuePolicy(problem, type(vf.values())(train, vf.spec.value_transform()),
-                             scheme=vf.spec.semi_lagrangian())  # fmt: skip
-        starts, env = landings(problem, policy, states)
+        got = greedy_landings(problem, dataclasses.replace(vf, value=train).policy(problem), states, f"rank {r}")
+        starts, env = got["starts_greedy_safe"], got["envelope_greedy_safe_fraction"] or 0.0
         rows.append({"rank": r, "ranks": list(train.ranks), "stored_rel_distance": dist, "starts_greedy_safe": starts,
-                     "envelope_greedy_safe_fraction": env / max(len(states), 1)})  # fmt: skip
-        print(f"rank {r:4d}  stored distance {dist:.2e}  greedy starts {starts} of 8  envelope "
-              f"{100 * env / max(len(states), 1):5.1f} %", file=sys.stderr, flush=True)  # fmt: skip
+                     "envelope_greedy_safe_fraction": env})  # fmt: skip
+        print(f"rank {r:4d}  stored distance {dist:.2e}  greedy starts {starts} of 8  envelope {100 * env:5.1f} %",
+              file=sys.stderr, flush=True)  # fmt: skip
     write_text_atomic(args.out, json.dumps({"value": Path(args.value).name, "envelope_states": args.states,
                                             "rows": rows}, indent=1) + "\n")  # fmt: skip
 

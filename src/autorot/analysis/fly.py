@@ -196,7 +196,7 @@ def plan_and_track(
     model : HelicopterModel, optional
         Built from the problem's vehicle when omitted.
     trim : TrimResult, optional
-        A converged power-on trim of ``model`` at the initial speed (skips the trim, ~2 s).
+        A converged power-on trim of ``model`` at the initial speed (skips the trim, ~2 s); still air only.
     replan_rate_hz : float, optional
         Replan from the current 6-DOF state at this rate while tracking (:mod:`autorot.tracking.replan`;
         ``"ftdp"`` only: a direct solve takes ~1 s, ten 10 Hz cycles). ``None``: fly the open-loop plan.
@@ -211,18 +211,21 @@ def plan_and_track(
     if replan_rate_hz is not None and reference != "ftdp":
         raise FlyError(f"replanning is for the 'ftdp' reference (reference = {reference!r}): a direct solve takes "
                        "~1 s, ten 10 Hz cycles")  # fmt: skip
+    windy_air = problem.model.wind_x != 0.0
+    if windy_air and trim is not None:
+        raise FlyError(f"trim is for still air: in the problem's {problem.model.wind_x:+g} m/s wind the entry is "
+                       "trimmed through the air (entry_in_wind); leave trim None")  # fmt: skip
     trajectory, safe3, t_plan = plan_reference(x0, problem, reference=reference, value=value,
                                                direct_solver=direct_solver)  # fmt: skip
+    model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
     replanner = None
     if replan_rate_hz is not None:
         from .montecarlo import FTDPPlanner
 
-        model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
         replanner = Replanner(FTDPPlanner(problem=problem, value=value).greedy(), model, replan_rate_hz,
                               height=problem.model.options.touchdown)
     windy = {}
-    if problem.model.wind_x != 0.0:  # the 6-DOF flies in the wind the plan was made for
-        model = HelicopterModel.from_vehicle(problem.model.vehicle) if model is None else model
+    if windy_air:  # the 6-DOF flies in the wind the plan was made for
         trim, x6, wind = entry_in_wind(model, trajectory.x[0], problem.model.wind_x,
                                        problem.model.vehicle.rotor_speed_nominal)  # fmt: skip
         windy = {"x0": x6, "wind": wind}
