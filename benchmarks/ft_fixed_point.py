@@ -39,6 +39,9 @@ from autorot.dp.semilag import sl_bellman  # noqa: E402
 from autorot.dp.transform import TransformedValue  # noqa: E402
 from autorot.io import PACKAGED_VALUE, load_value, write_text_atomic  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).parent))
+from recorded import recorded_path  # noqa: E402
+
 NAMES = ("z", "v_x", "v_z", "theta", "q", "Omega")
 ORDERS = ((0, 1, 2, 3, 4, 5), (0, 2, 5, 1, 3, 4), (4, 3, 1, 0, 2, 5))
 FINE_SEARCH = ControlSearch(coarse=15, zoom=7, zooms=3, starts=3)
@@ -109,7 +112,7 @@ def main() -> None:
     raw_fits = als_fit_errors(idx, tv, list(grid.shape), args.ranks, args.seed, orders=ORDERS[:1])
     result = {
         "meta": {
-            "value": path,
+            "value": recorded_path(path),
             "spec": asdict(vf.spec),
             "grid": list(grid.shape),
             "ranks": list(vf.value.ranks),

@@ -29,6 +29,9 @@ from autorot.dp.problem import DEFAULT_TOUCHDOWN
 from autorot.io import write_text_atomic
 from autorot.planning.repair import NearMissSearch, RolloutRepair
 
+sys.path.insert(0, str(Path(__file__).parent))
+from recorded import recorded_path  # noqa: E402
+
 RESULTS = Path(__file__).parent / "results"
 
 
@@ -50,7 +53,7 @@ def main() -> None:
     speeds, heights = np.array(direct["speeds_mps"]), np.array(direct["heights_m"])
     vv, hh = np.meshgrid(speeds, heights, indexing="ij")  # verdicts[speed][height], as hv-direct.json
     ref = np.array(direct["verdicts"])
-    out = {"direct": args.direct, "delay_s": direct["delay_s"], "speeds_mps": speeds.tolist(),
+    out = {"direct": recorded_path(args.direct), "delay_s": direct["delay_s"], "speeds_mps": speeds.tolist(),
            "heights_m": heights.tolist(), "direct_verdicts": ref.tolist()}  # fmt: skip
     variants = (("greedy", None, None), ("repaired", RolloutRepair(), None), ("near-miss", None, NearMissSearch()))
     for name, repair, search in variants:

@@ -40,6 +40,7 @@ from autorot.planning.planner import plan
 sys.path.insert(0, str(Path(__file__).parent))
 from envelope import envelope_states  # noqa: E402  (the same seeded envelope)
 from problem_options import add_problem_option, problem_from  # noqa: E402
+from recorded import recorded_path  # noqa: E402
 
 MARGIN = {"vz_mps": 1.5, "vx_mps": 2.5, "theta_deg": 10.5, "rotor_pct": 62.0}
 PAPER_CASES = ("1", "2", "3", "4", "6a", "6b", "6c")
@@ -85,7 +86,7 @@ def main() -> None:
     policy = vf.policy(problem)
     veh = problem.model.vehicle
     plan(case_state("1", veh), problem, policy)  # the kernels' one-time load, outside every timing
-    out: dict = {"value": path, "wind_x_mps": args.wind, "grid_shape": list(vf.value.grid.shape),
+    out: dict = {"value": recorded_path(path), "wind_x_mps": args.wind, "grid_shape": list(vf.value.grid.shape),
                  "ranks": list(vf.value.ranks), "margin": MARGIN, "starts": {}}  # fmt: skip
     for name in CASES:
         x0 = case_state(name, veh)

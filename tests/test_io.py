@@ -151,8 +151,42 @@ def test_flare_grid_adds_nodes_where_the_touchdown_is_decided():
     heights = -np.asarray(g.nodes[0]) / si[0]
     assert np.count_nonzero(heights <= 10.0) == 6
     assert problem_grid(p, 13, z_power=2.0, kind="landing").shape == (13, 10, 10, 9, 7, 7)  # unchanged
-    with pytest.raises(ValueError, match="expected one of uniform, landing, flare"):
+    with pytest.raises(ValueError, match="expected one of uniform, landing, aim, aim-limits, flare"):
         problem_grid(p, 13, kind="fine")
+
+
+def test_aim_grid_holds_the_exceedance_touchdown_cost_exactly_where_the_landing_grid_bends_it():
+    """The "aim" grid has the landing grid's shape with the landing aim (v_z 1.5, v_x 2.5 m/s, theta 10 deg,
+    q 8 deg/s) among its nodes instead of the limits. The exceedance cost is a sum of one-dimensional functions
+    linear but for a bend at each aim, so multilinear interpolation of its node values (scipy's, a second
+    implementation) is exact on the aim grid and not on the landing grid, whose limit nodes bend it there."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    from autorot.io import problem_grid
+
+    p = Problem()
+    aim, land = problem_grid(p, 13, z_power=2.0, kind="aim"), problem_grid(p, 13, z_power=2.0, kind="landing")
+    assert aim.shape == land.shape == (13, 10, 10, 9, 7, 7)
+    np.testing.assert_array_equal(aim.nodes[0], land.nodes[0])
+    si = p.normalize(np.ones(6))
+    vz, vx, th, q = p.landing_aim
+    for k, values in {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q)}.items():
+        for v in values:
+            assert np.min(np.abs(aim.nodes[k] - v * si[k])) < 1e-12, (k, v)
+    rng = np.random.default_rng(3)
+    om = p.model.vehicle.rotor_speed_nominal
+    lo = p.normalize([0.0, -5.0, -5.0, math.radians(-30), math.radians(-20), 0.65 * om])
+    hi = p.normalize([0.0, 5.0, 5.0, math.radians(30), math.radians(20), 1.1 * om])
+    xs = lo + (hi - lo) * rng.random((4000, 6))
+    exact = p.terminal_cost(xs)
+    errors = {}
+    for name, g in (("aim", aim), ("landing", land)):
+        mesh = np.stack(np.meshgrid(*g.nodes[1:], indexing="ij"), axis=-1)
+        nodes = np.concatenate([np.zeros((*mesh.shape[:-1], 1)), mesh], axis=-1)
+        interp = RegularGridInterpolator(g.nodes[1:], p.terminal_cost(nodes), method="linear")
+        errors[name] = np.max(np.abs(interp(xs[:, 1:]) - exact))
+    assert errors["aim"] < 1e-9 * np.max(exact)
+    assert errors["landing"] > 100.0  # the limit nodes charge up to a few hundred inside the aim's free band
 
 
 def test_default_value_prefers_the_cache_then_a_fitting_packaged_file(solved, tmp_path, monkeypatch):

@@ -22,6 +22,7 @@ import json
 import resource
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from autorot.io import EXACT_SPEC, FLARE_SPEC, solve_to_file, write_text_atomic
@@ -29,7 +30,8 @@ from autorot.io import EXACT_SPEC, FLARE_SPEC, solve_to_file, write_text_atomic
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from problem_options import add_problem_option, problem_changes, problem_from  # noqa: E402
 
-RECIPES = {"flare": FLARE_SPEC, "landing": EXACT_SPEC}
+RECIPES = {"flare": FLARE_SPEC, "landing": EXACT_SPEC, "aim": replace(EXACT_SPEC, grid="aim"),
+           "aim-limits": replace(EXACT_SPEC, grid="aim-limits")}
 
 
 def main() -> None:
@@ -37,7 +39,9 @@ def main() -> None:
     ap.add_argument("--out", required=True, help="value-function file to write (.npz)")
     ap.add_argument("--json", default=str(Path(__file__).parents[1] / "results" / "flare_value.json"))
     ap.add_argument("--recipe", choices=sorted(RECIPES), default="flare",
-                    help="flare: FLARE_SPEC (3.0 M nodes, default); landing: EXACT_SPEC (the packaged value's)")
+                    help="flare: FLARE_SPEC (3.0 M nodes, default); landing: EXACT_SPEC (the packaged value's); "
+                         "aim: EXACT_SPEC on the aim grid (the landing aim among the nodes instead of the limits); "
+                         "aim-limits: EXACT_SPEC on the aim-limits grid (the aim and the limits among the nodes)")
     ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
                     help="what the height is of: the reference point (default) or the lowest wheel")
     add_problem_option(ap)

@@ -50,7 +50,7 @@ __all__ = [
     "write_text_atomic",
 ]
 
-GRID_KINDS = ("uniform", "landing", "flare")  # the node layouts of problem_grid
+GRID_KINDS = ("uniform", "landing", "aim", "aim-limits", "flare")  # the node layouts of problem_grid
 VALUE_FORMAT = "autorot-value/2"  # 2: the solve spec records the scheme, the transform and the grid
 MAX_LEVEL_NODES = 10_000  # nodes per dimension of a level, at most (a 6-D grid beyond is no solve's)
 
@@ -241,6 +241,8 @@ class ValueFile:
 
 # nodes per dimension of a "landing" grid relative to the heights' N (the 13-10-10-9-7-7 grid at N = 13)
 LANDING_GRID_SHARE = (1.0, 10 / 13, 10 / 13, 9 / 13, 7 / 13, 7 / 13)
+# ... of an "aim-limits" grid (13 x 12 x 11 x 11 x 7 x 7 = 924,924 nodes at N = 13)
+AIM_LIMITS_GRID_SHARE = (1.0, 12 / 13, 11 / 13, 11 / 13, 7 / 13, 7 / 13)
 # ... of a "flare" grid (20 -> 20 x 13 x 13 x 11 x 9 x 9 = 3,011,580 nodes)
 FLARE_GRID_SHARE = (1.0, 13 / 20, 13 / 20, 11 / 20, 9 / 20, 9 / 20)
 
@@ -256,6 +258,14 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
       theta = +-its limit, q = 0 and +-its limit, the nominal rotor speed), the rest filling the widest gaps
       (:func:`nodes_with_breakpoints`), and never fewer nodes than those. At n = 13 it is planner.md sec. 7's
       573,300-node grid shape.
+    - ``"aim"``: the landing grid's shape with the landing aim among the nodes instead of the limits (v_z = 0 and
+      its aim, v_x = 0 and +-its aim, theta = +-its aim, q = 0 and +-its aim, the nominal rotor speed): the
+      ``"exceedance"`` touchdown cost bends at the aim and is linear beyond it, so multilinear interpolation
+      holds it exactly where the landing grid puts an artificial bend at each limit node, which draws the
+      greedy touchdowns onto the limits (docs/dp.md, "Nodes at the aim").
+    - ``"aim-limits"``: ``round(n * AIM_LIMITS_GRID_SHARE[k])`` nodes, among them the aim's values and the
+      limits (but q's): the two bends of the exceedance cost when it rises faster past the limits
+      (``Problem.beyond_limit_slope``); 924,924 nodes at n = 13 (13 x 12 x 11 x 11 x 7 x 7).
     - ``"flare"``: ``round(n * FLARE_GRID_SHARE[k])`` nodes, the landing grid's breakpoints and more where the
       touchdown is decided (:func:`_flare_breakpoints`: v_x 1.5 and 4.5 m/s, v_z 1 and 3 m/s, theta 0 and
       +-6 deg, q +-5 deg/s, rotor speed 65, 70 and 75 %); at n = 20 (heights clustered as the landing grid's,
@@ -278,8 +288,10 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
     nodes = [lo + (hi - lo) * s for lo, hi in zip(problem.lower, problem.upper, strict=True)]
     if kind != "uniform":
         scale = problem.normalize(np.ones(6))
-        points, share = ((_landing_breakpoints(problem), LANDING_GRID_SHARE) if kind == "landing"
-                         else (_flare_breakpoints(problem), FLARE_GRID_SHARE))  # fmt: skip
+        points, share = {"landing": (_landing_breakpoints(problem), LANDING_GRID_SHARE),
+                         "aim": (_aim_breakpoints(problem), LANDING_GRID_SHARE),
+                         "aim-limits": (_aim_limit_breakpoints(problem), AIM_LIMITS_GRID_SHARE),
+                         "flare": (_flare_breakpoints(problem), FLARE_GRID_SHARE)}[kind]
         for k, pts in points.items():
             lo, hi, inside = problem.lower[k], problem.upper[k], [b * scale[k] for b in pts]
             held = 2 + len({b for b in inside if lo < b < hi})  # a level holds at least the ends and breakpoints
@@ -294,6 +306,20 @@ def _landing_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
     vz, vx, th, q = problem.landing_vz_max, problem.landing_vx_max, problem.landing_theta_max, problem.landing_q_max
     return {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q),
             5: (problem.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
+
+
+def _aim_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
+    """SI values an aim-grid dimension must hold as nodes: where the exceedance touchdown cost bends."""
+    vz, vx, th, q = problem.landing_aim
+    return {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q),
+            5: (problem.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
+
+
+def _aim_limit_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
+    """The aim's and the limits' values: both bends of the exceedance cost with a ``beyond_limit_slope`` (but the
+    pitch rate's limit, which the plans stay well inside: its seven nodes keep +-18 deg/s instead)."""
+    aim, lim = _aim_breakpoints(problem), _landing_breakpoints(problem)
+    return {k: tuple(sorted({*aim[k], *lim[k]})) if k != 4 else aim[k] for k in aim}
 
 
 def _flare_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:

@@ -182,6 +182,25 @@ def test_exceedance_terminal_cost_is_zero_inside_the_aim_continuous_and_linear_o
         Problem(landing_aim=(2.5, 2.5, 0.1, 0.1))
 
 
+def test_beyond_limit_slope_steepens_the_exceedance_past_each_limit_only():
+    p = Problem(unsafe_landing_cost=1000.0, beyond_limit_slope=10.0)
+    base = Problem(unsafe_landing_cost=1000.0)
+    omega = p.model.vehicle.rotor_speed_nominal
+
+    def psi(problem, vz, vx=0.0, theta=0.0, q=0.0):
+        return float(problem.terminal_cost(problem.normalize(np.array([0.0, vx, vz, theta, q, omega]))))
+
+    for args in ((1.9,), (1.5, 2.9), (1.0, 0.0, math.radians(11.9)), (1.0, 0.0, 0.0, math.radians(9.9))):
+        assert psi(p, *args) == psi(base, *args)  # inside the limits: the default's cost
+    assert psi(p, 2.5) == pytest.approx(500.0 + 10.0 * 250.0, rel=1e-12)  # 0.5 m/s past the 2 m/s limit
+    assert psi(p, 1.5, vx=-3.6) - psi(base, 1.5, vx=-3.6) == pytest.approx(10.0 * 200.0, rel=1e-12)
+    assert psi(p, 1.5, theta=math.radians(13.2)) == pytest.approx(1000.0 * (3.2 + 10.0 * 1.2) / 12.0, rel=1e-12)
+    assert Problem(beyond_limit_slope=0.0).digest == Problem().digest  # the default: files of before still fit
+    assert p.digest != base.digest
+    with pytest.raises(ValueError, match="beyond_limit_slope"):
+        Problem(beyond_limit_slope=-1.0)
+
+
 def test_soft_faces_penalise_only_the_layers_inside_the_non_ground_faces():
     p = Problem(faces="soft", face_cost=2000.0, face_layer=0.1)
     mid = 0.5 * (p.lower + p.upper)

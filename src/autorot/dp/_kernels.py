@@ -57,7 +57,8 @@ _LOWER, _UPPER, _ULOWER, _UUPPER, _XSCALE, _USCALE = 0, 6, 12, 14, 16, 22
 _STAGE_W, _TERM_W, _LIMITS, _AIM = 24, 32, 37, 41
 _GLIDE, _GROUND_TOL, _UNSAFE, _FACE_COST, _FACE_LAYER, _BETA, _EXIT_SURCHARGE = 45, 46, 47, 48, 49, 50, 55
 _DT, _DT_MIN, _GROUND_STEPS, _VALUE_SCALE = 51, 52, 53, 54
-_N_FLOAT = 56
+_BEYOND = 56  # Problem.beyond_limit_slope
+_N_FLOAT = 57
 # layout of the integer parameter vector
 _I_EXCEEDANCE, _I_FACES, _I_HEUN, _I_LOG, _I_COARSE, _I_ZOOMS, _I_STARTS = 0, 1, 2, 3, 4, 5, 6
 _I_FACE_DIM, _I_FACE_SIDE = 7, 8  # the absorbing face (semilag.absorbing_face); side 0: none
@@ -108,6 +109,7 @@ def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch,
     f[_GLIDE] = problem.x2_glide
     f[_GROUND_TOL] = problem.ground_tolerance_normalized
     f[_UNSAFE] = problem.unsafe_landing_cost
+    f[_BEYOND] = problem.beyond_limit_slope
     f[_FACE_COST] = problem.face_cost
     f[_FACE_LAYER] = problem.face_layer
     f[_BETA] = problem.discount
@@ -170,7 +172,7 @@ def _drift(xn, u0, u1, p, f, out, tau_start, f_start, cold):  # pragma: no cover
 def _terminal(x, f, exceedance):  # pragma: no cover - compiled
     """``Problem.terminal_cost`` at one normalised state."""
     if exceedance:
-        return f[_UNSAFE] * exceedance_form(x, f[_AIM : _AIM + 4], f[_LIMITS : _LIMITS + 4])
+        return f[_UNSAFE] * exceedance_form(x, f[_AIM : _AIM + 4], f[_LIMITS : _LIMITS + 4], f[_BEYOND])
     if safe_landing_form(x, f[_LIMITS : _LIMITS + 4], f[_GROUND_TOL]):
         return 0.0
     return terminal_weight_form(x, f[_TERM_W : _TERM_W + 5], f[_GLIDE]) + f[_UNSAFE]

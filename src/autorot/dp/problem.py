@@ -71,6 +71,9 @@ PAPER_TERMINAL_WEIGHTS = (400.0, 0.25, 0.25, 0.2, 0.03)
 # The rotor-speed floor of a safe landing, x Omega0 (planner.md §1's box floor; the verdict of the 3-DOF plans and of
 # the 6-DOF flights). The default problem's box ends above it (a reserve): :meth:`Problem.flight_box`.
 VERDICT_ROTOR_FLOOR = 0.60
+# fields added to Problem after value files of their default were packaged: left out of the digest at their
+# default value, so that those files still fit the problems they were solved for
+_DIGEST_OMITS_AT_DEFAULT = frozenset({"beyond_limit_slope"})
 # A touchdown is "on the ground" when |z| is below this (m): grid nodes sit at z = 0 exactly, rollouts locate
 # the crossing to round-off; anything larger is a state in the air.
 GROUND_TOLERANCE = 1e-6
@@ -180,6 +183,10 @@ class Problem:
         ``unsafe_landing_cost * sum_k max(0, y_k - aim_k) / limit_k`` outside, over y = (v_z, |v_x|, |theta|,
         |q|) and the safe-landing limits below; a smooth value function a low-rank train can hold, whose
         gradient points to the safe set (the step's jump does neither).
+    beyond_limit_slope : float
+        ``"exceedance"``: how many times steeper psi rises beyond each safe-landing limit than between the aim
+        and the limit (``unsafe_landing_cost * beyond_limit_slope * max(0, y_k - limit_k) / limit_k`` added).
+        0 (the default): one slope from the aim on, so the touchdown cost does not know where the limits are.
     landing_aim : tuple of 4 float
         The touchdown aimed for by ``"exceedance"``: v_z (m/s), |v_x| (m/s), |theta| (rad), |q| (rad/s), each
         at most its limit (default: the direct method's margins, planner.md §8 pitfall 4).
@@ -268,6 +275,7 @@ class Problem:
     unsafe_landing_cost: float = 3000.0
     landing_penalty: LandingPenalty = "exceedance"
     landing_aim: tuple[float, ...] = (1.5, 2.5, math.radians(10.0), math.radians(8.0))
+    beyond_limit_slope: float = 0.0
     landing_vz_max: float = 2.0
     landing_vx_max: float = 3.0
     landing_theta_max: float = math.radians(12.0)
@@ -301,6 +309,7 @@ class Problem:
         put(self, "unsafe_landing_cost", _float("unsafe_landing_cost", self.unsafe_landing_cost, lo=0.0))
         put(self, "face_cost", _float("face_cost", self.face_cost, lo=0.0))
         put(self, "landing_aim", _floats("landing_aim", self.landing_aim, 4, lo=0.0))
+        put(self, "beyond_limit_slope", _float("beyond_limit_slope", self.beyond_limit_slope, lo=0.0))
         put(self, "hard_face_cost", _float("hard_face_cost", self.hard_face_cost, lo=0.0))
         hard = tuple((int(d), int(side)) for d, side in self.hard_faces)
         if any(not (1 <= d <= 5 and side in (1, -1)) for d, side in hard):
@@ -370,6 +379,8 @@ class Problem:
         items: dict[str, object] = {"format": PROBLEM_FORMAT}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name in _DIGEST_OMITS_AT_DEFAULT and v == f.default:
+                continue  # a field added after value files were written: at its default, the digest of before
             if isinstance(v, ModelParams):
                 items[f.name] = v.digest
             elif isinstance(v, float):
@@ -524,8 +535,10 @@ class Problem:
         return _readonly(np.array(self.landing_aim) * s[[State.VZ, State.VX, State.THETA, State.Q]])
 
     def _exceedance(self, x: FloatArray) -> FloatArray:
-        """``unsafe_landing_cost * sum_k max(0, y_k - aim_k) / limit_k`` (normalised; v_z signed, the rest |.|)."""
-        total = exceedance_form(np.moveaxis(x, -1, 0), self._landing_aim_normalized, self._landing_limits_normalized)
+        """``unsafe_landing_cost * sum_k [max(0, y_k - aim_k) + beyond_limit_slope max(0, y_k - limit_k)] / limit_k``
+        (normalised; v_z signed, the rest |.|)."""
+        total = exceedance_form(np.moveaxis(x, -1, 0), self._landing_aim_normalized, self._landing_limits_normalized,
+                                self.beyond_limit_slope)  # fmt: skip
         return self.unsafe_landing_cost * np.asarray(total, dtype=float)
 
     def exit_cost(self, xn: ArrayLike) -> FloatArray:
@@ -621,12 +634,14 @@ def safe_landing_form(x, limits, ground_tolerance):
 
 
 @register_jitable
-def exceedance_form(x, aim, limits):
-    """``sum_k max(0, y_k - aim_k) / limit_k`` over y = (v_z, |v_x|, |theta|, |q|) (v_z signed), normalised."""
-    total = np.maximum(x[2] - aim[0], 0.0) / limits[0]
-    total = total + np.maximum(np.abs(x[1]) - aim[1], 0.0) / limits[1]
-    total = total + np.maximum(np.abs(x[3]) - aim[2], 0.0) / limits[2]
-    return total + np.maximum(np.abs(x[4]) - aim[3], 0.0) / limits[3]
+def exceedance_form(x, aim, limits, beyond):
+    """``sum_k [max(0, y_k - aim_k) + beyond max(0, y_k - limit_k)] / limit_k`` over y = (v_z, |v_x|, |theta|,
+    |q|) (v_z signed), normalised: zero inside the aim, one slope to the limit and ``1 + beyond`` times it past."""
+    y0, y1, y2, y3 = x[2], np.abs(x[1]), np.abs(x[3]), np.abs(x[4])
+    total = (np.maximum(y0 - aim[0], 0.0) + beyond * np.maximum(y0 - limits[0], 0.0)) / limits[0]
+    total = total + (np.maximum(y1 - aim[1], 0.0) + beyond * np.maximum(y1 - limits[1], 0.0)) / limits[1]
+    total = total + (np.maximum(y2 - aim[2], 0.0) + beyond * np.maximum(y2 - limits[2], 0.0)) / limits[2]
+    return total + (np.maximum(y3 - aim[3], 0.0) + beyond * np.maximum(y3 - limits[3], 0.0)) / limits[3]
 
 
 def _readonly(a: FloatArray) -> FloatArray:
