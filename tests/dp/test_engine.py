@@ -34,8 +34,11 @@ def _solve(p, g, engine, **kw):
                                      engine=engine, **kw)  # fmt: skip
 
 
-def test_compiled_sweeps_are_the_numpy_sweeps_to_round_off(small):
+@pytest.mark.parametrize("variant", ["default", "wheel_depth"])
+def test_compiled_sweeps_are_the_numpy_sweeps_to_round_off(small, variant):
     p, g = small
+    if variant == "wheel_depth":  # the state-only stage term the kernels add to the soft faces' (Problem's Notes)
+        p = Problem(wheel_depth_cost=100.0, beyond_limit_slope=10.0)
     ref = _solve(p, g, "numpy")
     new = _solve(p, g, "compiled")
     assert [r.kind for r in new.history] == [r.kind for r in ref.history]

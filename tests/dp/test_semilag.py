@@ -201,6 +201,31 @@ def test_beyond_limit_slope_steepens_the_exceedance_past_each_limit_only():
         Problem(beyond_limit_slope=-1.0)
 
 
+def test_wheel_depth_cost_charges_the_lowest_wheel_below_the_ground_only():
+    """With the reference point's height, a nose-up state near the ground puts the tail wheel below it:
+    D(24 deg) = 3.02 m (wheel_offset's docstring, from the S-58's gear), so at 1 m the depth is 2.02 m."""
+    from autorot.model.longitudinal import wheel_offset
+
+    p, base = Problem(wheel_depth_cost=100.0), Problem()
+    omega = p.model.vehicle.rotor_speed_nominal
+    u = np.zeros(2)
+
+    def extra(problem, height, theta_deg):
+        x = problem.normalize(np.array([-height, 10.0, 1.0, math.radians(theta_deg), 0.0, omega]))
+        return float(problem.stage_cost(x, u) - base.stage_cost(base.normalize(problem.denormalize(x)), u))
+
+    d24 = float(wheel_offset(math.radians(24.0), p.model.vector))
+    assert d24 == pytest.approx(3.02, abs=0.01)
+    assert extra(p, 1.0, 24.0) == pytest.approx(100.0 * (d24 - 1.0) ** 2, rel=1e-9)
+    assert extra(p, 3.5, 24.0) == 0.0 and extra(p, 0.5, 0.0) == 0.0  # the wheels above the ground
+    wheel = Problem.with_touchdown("wheel", wheel_depth_cost=100.0)  # z is the lowest wheel's: never below
+    x = wheel.normalize(np.array([-0.2, 10.0, 1.0, math.radians(30.0), 0.0, omega]))
+    assert float(wheel.stage_cost(x, u) - Problem.with_touchdown("wheel").stage_cost(x, u)) == 0.0
+    assert Problem(wheel_depth_cost=0.0).digest == base.digest
+    with pytest.raises(ValueError, match="wheel_depth_cost"):
+        Problem(wheel_depth_cost=-1.0)
+
+
 def test_soft_faces_penalise_only_the_layers_inside_the_non_ground_faces():
     p = Problem(faces="soft", face_cost=2000.0, face_layer=0.1)
     mid = 0.5 * (p.lower + p.upper)

@@ -70,14 +70,18 @@ def _states(problem: Problem, rng: np.random.Generator, n: int = 200) -> np.ndar
 
 
 CASES = list(itertools.product(("identity", "log"), ("heun", "euler"), ("absorbing", "soft"), ("step", "exceedance")))
-CASES += [("log", "heun", "clamped", "exceedance"), ("log", "heun", "soft", "exceedance-beyond")]
+CASES += [("log", "heun", "clamped", "exceedance"), ("log", "heun", "soft", "exceedance-beyond"),
+          ("log", "heun", "soft", "exceedance-depth"), ("identity", "heun", "absorbing", "step-depth")]
 
 
 @pytest.mark.parametrize("reader", ["dense", "train"])
 @pytest.mark.parametrize(("transform", "integrator", "faces", "penalty"), CASES)
 def test_compiled_greedy_control_equals_the_numpy_path(transform, integrator, faces, penalty, reader, rng):
-    beyond = penalty.endswith("-beyond")  # psi 11 times steeper past the limits (Problem.beyond_limit_slope)
-    problem = Problem(faces=faces, landing_penalty=penalty.removesuffix("-beyond"), beyond_limit_slope=10.0 * beyond)
+    # "-beyond": psi 11 times steeper past the limits (Problem.beyond_limit_slope); "-depth": the lowest wheel's
+    # depth below the ground costs (Problem.wheel_depth_cost)
+    beyond, depth = penalty.endswith("-beyond"), penalty.endswith("-depth")
+    problem = Problem(faces=faces, landing_penalty=penalty.split("-")[0], beyond_limit_slope=10.0 * beyond,
+                      wheel_depth_cost=100.0 * depth)  # fmt: skip
     train = _random_train(problem, seed=len(transform) + 10 * len(integrator) + 100 * len(faces) + len(penalty))
     value = TransformedValue(train, ValueTransform(kind=transform, scale=5.0)) if transform == "log" else train
     scheme = SemiLagrangian(integrator=integrator)

@@ -40,27 +40,23 @@ from numpy.typing import NDArray
 
 from ..ft import Grid
 from ._kernels import (
-    _FACE_COST,
-    _FACE_LAYER,
     _I_COARSE,
-    _I_FACES,
     _I_HEUN,
     _I_LOG,
     _I_ZOOMS,
     _JIT,
-    _LOWER,
     _ULOWER,
-    _UPPER,
     _UUPPER,
     _VALUE_SCALE,
     _inverse,
     _parameters,
     _raise_for,
+    _state_stage,
     _stencil,
     _stencil_value,
 )
 from .bellman import ControlSearch
-from .problem import Problem, face_penalty_form
+from .problem import Problem
 from .semilag import SemiLagrangian
 from .transform import ValueTransform
 
@@ -294,10 +290,7 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
         sf = np.empty((1, sb.shape[1], 6), dtype=cf.dtype)
         sa = np.empty((1, sb.shape[1]), dtype=ca.dtype)
         sd = np.empty((1, sb.shape[1]), dtype=cd.dtype)
-        g_state = 0.0
-        if i[_I_FACES] == 2:
-            g_state = face_penalty_form(x, f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6], f[_FACE_LAYER],
-                                        f[_FACE_COST])  # fmt: skip
+        g_state = _state_stage(x, p, f, i)
         bad = 0
         made = 0
         have = False

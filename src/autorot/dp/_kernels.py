@@ -34,9 +34,11 @@ from .mca import exit_faces
 from .problem import (
     Problem,
     exceedance_form,
+    face_penalty_form,
     safe_landing_form,
     stage_cost_form,
     terminal_weight_form,
+    wheel_depth_penalty_form,
 )
 from .semilag import CONTINUE, FACE, GROUND, SemiLagrangian, absorbing_face
 
@@ -58,7 +60,8 @@ _STAGE_W, _TERM_W, _LIMITS, _AIM = 24, 32, 37, 41
 _GLIDE, _GROUND_TOL, _UNSAFE, _FACE_COST, _FACE_LAYER, _BETA, _EXIT_SURCHARGE = 45, 46, 47, 48, 49, 50, 55
 _DT, _DT_MIN, _GROUND_STEPS, _VALUE_SCALE = 51, 52, 53, 54
 _BEYOND = 56  # Problem.beyond_limit_slope
-_N_FLOAT = 57
+_WHEEL_DEPTH_COST = 57  # Problem.wheel_depth_cost
+_N_FLOAT = 58
 # layout of the integer parameter vector
 _I_EXCEEDANCE, _I_FACES, _I_HEUN, _I_LOG, _I_COARSE, _I_ZOOMS, _I_STARTS = 0, 1, 2, 3, 4, 5, 6
 _I_FACE_DIM, _I_FACE_SIDE = 7, 8  # the absorbing face (semilag.absorbing_face); side 0: none
@@ -110,6 +113,7 @@ def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch,
     f[_GROUND_TOL] = problem.ground_tolerance_normalized
     f[_UNSAFE] = problem.unsafe_landing_cost
     f[_BEYOND] = problem.beyond_limit_slope
+    f[_WHEEL_DEPTH_COST] = problem.wheel_depth_cost
     f[_FACE_COST] = problem.face_cost
     f[_FACE_LAYER] = problem.face_layer
     f[_BETA] = problem.discount
@@ -308,10 +312,18 @@ def _end_cost(event, xe, f, i):  # pragma: no cover - compiled
 
 @numba.njit(**_JIT)
 def _stage(x, u0, u1, g_state, f, i):  # pragma: no cover - compiled
-    """The stage cost rate g(x, u); ``g_state`` is its state-only part (the soft faces' penalty, else 0)."""
-    g = stage_cost_form(x, (u0, u1), f[_STAGE_W : _STAGE_W + 8])
+    """The stage cost rate g(x, u); ``g_state`` is its state-only part (:func:`_state_stage`)."""
+    return stage_cost_form(x, (u0, u1), f[_STAGE_W : _STAGE_W + 8]) + g_state
+
+
+@numba.njit(**_JIT)
+def _state_stage(x, p, f, i):  # pragma: no cover - compiled
+    """The state-only part of the stage cost rate: the soft faces' penalty and the wheel's depth (else 0)."""
+    g = 0.0
     if i[_I_FACES] == 2:
-        g = g + g_state
+        g = face_penalty_form(x, f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6], f[_FACE_LAYER], f[_FACE_COST])
+    if f[_WHEEL_DEPTH_COST] > 0.0:
+        g = g + wheel_depth_penalty_form(x, f[_XSCALE : _XSCALE + 6], p, f[_WHEEL_DEPTH_COST])
     return g
 
 

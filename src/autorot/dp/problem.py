@@ -39,7 +39,7 @@ from numba.extending import register_jitable
 from numpy.typing import ArrayLike, NDArray
 
 from ..model import ModelOptions, ModelParams, State, normalized_rhs
-from ..model.longitudinal import control_scale, state_scale
+from ..model.longitudinal import control_scale, reference_point_z, state_scale, wheel_offset
 
 __all__ = [
     "ControlProblem",
@@ -52,6 +52,7 @@ __all__ = [
     "safe_landing_form",
     "stage_cost_form",
     "terminal_weight_form",
+    "wheel_depth_penalty_form",
 ]
 
 PROBLEM_FORMAT = "autorot-problem/1"  # part of the digest: bump when the meaning of a field changes
@@ -73,7 +74,7 @@ PAPER_TERMINAL_WEIGHTS = (400.0, 0.25, 0.25, 0.2, 0.03)
 VERDICT_ROTOR_FLOOR = 0.60
 # fields added to Problem after value files of their default were packaged: left out of the digest at their
 # default value, so that those files still fit the problems they were solved for
-_DIGEST_OMITS_AT_DEFAULT = frozenset({"beyond_limit_slope"})
+_DIGEST_OMITS_AT_DEFAULT = frozenset({"beyond_limit_slope", "wheel_depth_cost"})
 # A touchdown is "on the ground" when |z| is below this (m): grid nodes sit at z = 0 exactly, rollouts locate
 # the crossing to round-off; anything larger is a state in the air.
 GROUND_TOLERANCE = 1e-6
@@ -187,6 +188,12 @@ class Problem:
         ``"exceedance"``: how many times steeper psi rises beyond each safe-landing limit than between the aim
         and the limit (``unsafe_landing_cost * beyond_limit_slope * max(0, y_k - limit_k) / limit_k`` added).
         0 (the default): one slope from the aim on, so the touchdown cost does not know where the limits are.
+    wheel_depth_cost : float
+        Stage cost per second of the lowest wheel's depth below the ground, squared (1/(s m^2)):
+        ``wheel_depth_cost * max(0, z_ref + D(theta))^2`` with z_ref the reference point's z (down) and D the
+        lowest wheel's offset below it (:func:`autorot.model.longitudinal.wheel_offset`). With the reference
+        point's touchdown the 3-DOF model lets the tail wheel pass below the ground in a nose-up flare; this
+        makes holding it there cost (0, the default: it is free, as in the paper).
     landing_aim : tuple of 4 float
         The touchdown aimed for by ``"exceedance"``: v_z (m/s), |v_x| (m/s), |theta| (rad), |q| (rad/s), each
         at most its limit (default: the direct method's margins, planner.md §8 pitfall 4).
@@ -276,6 +283,7 @@ class Problem:
     landing_penalty: LandingPenalty = "exceedance"
     landing_aim: tuple[float, ...] = (1.5, 2.5, math.radians(10.0), math.radians(8.0))
     beyond_limit_slope: float = 0.0
+    wheel_depth_cost: float = 0.0
     landing_vz_max: float = 2.0
     landing_vx_max: float = 3.0
     landing_theta_max: float = math.radians(12.0)
@@ -310,6 +318,7 @@ class Problem:
         put(self, "face_cost", _float("face_cost", self.face_cost, lo=0.0))
         put(self, "landing_aim", _floats("landing_aim", self.landing_aim, 4, lo=0.0))
         put(self, "beyond_limit_slope", _float("beyond_limit_slope", self.beyond_limit_slope, lo=0.0))
+        put(self, "wheel_depth_cost", _float("wheel_depth_cost", self.wheel_depth_cost, lo=0.0))
         put(self, "hard_face_cost", _float("hard_face_cost", self.hard_face_cost, lo=0.0))
         hard = tuple((int(d), int(side)) for d, side in self.hard_faces)
         if any(not (1 <= d <= 5 and side in (1, -1)) for d, side in hard):
@@ -496,6 +505,8 @@ class Problem:
         g = stage_cost_form(x, u, self.stage_weights)
         if self.faces == "soft":
             g = g + face_penalty_form(x, self.lower, self.upper, self.face_layer, self.face_cost)
+        if self.wheel_depth_cost > 0.0:
+            g = g + wheel_depth_penalty_form(x, state_scale(self.model), self.model.vector, self.wheel_depth_cost)
         return g
 
     def face_penalty(self, xn: ArrayLike) -> FloatArray:
@@ -613,6 +624,15 @@ def face_penalty_form(x, lower, upper, layer, cost):
         d = np.minimum(np.maximum(d, 0.0), 1.0)
         total = total + d * d
     return cost * total
+
+
+@register_jitable
+def wheel_depth_penalty_form(x, xscale, p, cost):
+    """``cost * max(0, z_ref + D(theta))^2``: the lowest wheel's depth below the ground (m), squared, from the
+    normalised components ``x`` (``xscale`` the normalisation of eq 18, ``p`` the model's vector)."""
+    z, theta = x[0] / xscale[0], x[3] / xscale[3]
+    depth = np.maximum(reference_point_z(z, theta, p) + wheel_offset(theta, p), 0.0)
+    return cost * depth * depth
 
 
 @register_jitable

@@ -36,11 +36,8 @@ from ..dp import _kernels
 from ..dp._kernels import (
     _BAD_INFLOW,
     _BAD_ROTOR,
-    _FACE_COST,
-    _FACE_LAYER,
     _I_COARSE,
     _I_EXCEEDANCE,
-    _I_FACES,
     _I_HEUN,
     _I_STARTS,
     _I_ZOOMS,
@@ -57,11 +54,12 @@ from ..dp._kernels import (
     _objective,
     _parameters,
     _raise_for,
+    _state_stage,
     _terminal,
     _train_arrays,
 )
 from ..dp.bellman import ControlSearch
-from ..dp.problem import Problem, face_penalty_form
+from ..dp.problem import Problem
 from ..dp.semilag import SemiLagrangian
 from ..dp.transform import TransformedValue
 from ..ft import FunctionTrain
@@ -292,10 +290,7 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
     side = i[_I_COARSE]  # points per control dimension; nc = side^2
     nz = zoom_t.shape[0]
     zooms, starts = i[_I_ZOOMS], i[_I_STARTS]
-    g_state = 0.0
-    if i[_I_FACES] == 2:
-        g_state = face_penalty_form(x, f[_LOWER : _LOWER + 6], f[_UPPER : _UPPER + 6], f[_FACE_LAYER],
-                                    f[_FACE_COST])  # fmt: skip
+    g_state = _state_stage(x, p, f, i)
     q0 = best[0]
     status = _level(x, coarse[:, 0], coarse[:, 1], nc, q0, best[11], g_state, p, f, i, nodes, node_start, cores,
                     core_start, ranks, w, par)  # fmt: skip
