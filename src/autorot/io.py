@@ -303,14 +303,19 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
 
 def _landing_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
     """SI values each landing-grid dimension must hold as nodes (where they lie inside the box)."""
-    vz, vx, th, q = problem.landing_vz_max, problem.landing_vx_max, problem.landing_theta_max, problem.landing_q_max
-    return {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q),
-            5: (problem.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
+    limits = (problem.landing_vz_max, problem.landing_vx_max, problem.landing_theta_max, problem.landing_q_max)
+    return _touchdown_breakpoints(problem, limits)
 
 
 def _aim_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
     """SI values an aim-grid dimension must hold as nodes: where the exceedance touchdown cost bends."""
-    vz, vx, th, q = problem.landing_aim
+    return _touchdown_breakpoints(problem, problem.landing_aim)
+
+
+def _touchdown_breakpoints(problem: Problem, bounds: Sequence[float]) -> dict[int, tuple[float, ...]]:
+    """Nodes at a touchdown's bounds ``(v_z, |v_x|, |theta|, |q|)`` (the limits or the aim): v_z = 0 and its
+    bound, v_x and q at 0 and +-theirs, theta at +-its, and the nominal rotor speed."""
+    vz, vx, th, q = bounds
     return {1: (-vx, 0.0, vx), 2: (0.0, vz), 3: (-th, th), 4: (-q, 0.0, q),
             5: (problem.model.vehicle.rotor_speed_nominal,)}  # fmt: skip
 

@@ -311,7 +311,7 @@ def _end_cost(event, xe, f, i):  # pragma: no cover - compiled
 
 
 @numba.njit(**_JIT)
-def _stage(x, u0, u1, g_state, f, i):  # pragma: no cover - compiled
+def _stage(x, u0, u1, g_state, f):  # pragma: no cover - compiled
     """The stage cost rate g(x, u); ``g_state`` is its state-only part (:func:`_state_stage`)."""
     return stage_cost_form(x, (u0, u1), f[_STAGE_W : _STAGE_W + 8]) + g_state
 
@@ -355,7 +355,7 @@ def _objective(x, u0, u1, g_state, p, f, i, nodes, node_start, cores, core_start
             after = _inverse(after, f, i)
     else:
         after = _end_cost(event, xe, f, i)
-    g = _stage(x, u0, u1, g_state, f, i)
+    g = _stage(x, u0, u1, g_state, f)
     return g * duration + np.exp(-f[_BETA] * duration) * after, bad
 
 
@@ -367,7 +367,7 @@ def _stencil(x, u0, u1, g_state, p, f, i, nodes, node_start, strides, w, frac): 
     The same arithmetic as :func:`_objective` with the dense reader: the same bits."""
     event, duration, bad = _step(x, u0, u1, p, f, i, w)
     xe = w[3, :6]
-    g = _stage(x, u0, u1, g_state, f, i)
+    g = _stage(x, u0, u1, g_state, f)
     decay = np.exp(-f[_BETA] * duration)
     if event != CONTINUE:
         return g * duration + decay * _end_cost(event, xe, f, i), 0.0, -1, bad
