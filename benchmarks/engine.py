@@ -2,7 +2,9 @@
 
 Times one Bellman sweep of each engine from the same stored values (by default the packaged value, on its own
 573,300-node landing grid), the compiled engine's first sweep (every step integrated and kept) and a later one
-(kept steps read), and a fixed-policy sweep of each, and prints the ratios and node evaluations per second.
+(kept steps read), and a fixed-policy sweep of each, and prints the ratios and node evaluations per second; and
+the compiled first sweep with every candidate integrated (``ControlSearch(reuse=False)``), what reusing the zoom
+points on the previous level's grid saves.
 With ``--solve`` it then runs the default ``autorot solve`` recipe (io.EXACT_SPEC) with the compiled engine,
 reporting wall time and peak memory, and the numpy engine's time for the same sweeps (its Bellman and
 fixed-policy sweeps timed above, times the solve's counts of each). The numpy sweep takes minutes at 573 k
@@ -22,6 +24,7 @@ import json
 import resource
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numba
@@ -95,6 +98,16 @@ def main() -> None:
           f"(timed on {rows.size:,} nodes)", file=sys.stderr)  # fmt: skip
 
     _compile(problem, spec, scheme, transform)
+    # the first sweep integrating every candidate (ControlSearch.reuse off): what reusing the zoom points on the
+    # previous level's grid saves
+    every = CompiledSLGrid(problem, grid, scheme, replace(spec.settings().search, reuse=False), transform,
+                           precision="double")  # fmt: skip
+    t = time.perf_counter()
+    _, _, drifts_every = every.bellman(stored, incumbent=True)
+    first_every = time.perf_counter() - t
+    del every
+    print(f"compiled, every candidate integrated: first Bellman sweep {first_every:.1f} s, {drifts_every:,} drift "
+          "evaluations", file=sys.stderr)  # fmt: skip
     t = time.perf_counter()
     eng = CompiledSLGrid(problem, grid, scheme, spec.settings().search, transform, precision="double")
     setup = time.perf_counter() - t
@@ -115,6 +128,8 @@ def main() -> None:
         "numpy_bellman_sweep_s": numpy_bellman, "numpy_policy_sweep_s": numpy_policy,
         "compiled_setup_s": setup, "compiled_bellman_sweeps": sweeps, "compiled_policy_sweep_s": policy,
         "kept_levels": list(eng.kept_levels), "kept_bytes": eng.nbytes,
+        "compiled_first_sweep_every_candidate_s": first_every, "drift_evaluations_every_candidate": drifts_every,
+        "reuse_speedup_first_sweep": first_every / sweeps[0]["wall_time_s"],
         "speedup_first_bellman_sweep": numpy_bellman / sweeps[0]["wall_time_s"],
         "speedup_later_bellman_sweep": numpy_bellman / sweeps[-1]["wall_time_s"],
         "speedup_policy_sweep": numpy_policy / policy,

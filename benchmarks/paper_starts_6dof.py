@@ -17,6 +17,7 @@ Run: python benchmarks/paper_starts_6dof.py [--value FILE] [--flights feedback,t
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -26,7 +27,7 @@ import autorot
 from autorot.planning.cases import CASES
 
 sys.path.insert(0, str(Path(__file__).parent))
-from problem_options import add_problem_option, problem_from  # noqa: E402
+from problem_options import add_feedback_option, add_problem_option, feedback_options_from, problem_from  # noqa: E402
 
 FLIGHTS = ("feedback", "tracker")
 
@@ -43,7 +44,9 @@ def main() -> None:
     ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
                     help="the planning problem's height: the reference point's (default) or the lowest wheel's")
     add_problem_option(ap)
+    add_feedback_option(ap)
     args = ap.parse_args()
+    options = feedback_options_from(ap, args)
     flights = args.flights.split(",")
     bad = [f for f in flights if f not in FLIGHTS] + [c for c in args.cases.split(",") if c not in CASES]
     if bad:
@@ -58,8 +61,9 @@ def main() -> None:
         for flight in flights:
             for ge in settings:
                 t0 = time.perf_counter()
-                r = autorot.track(case, value, problem=problem, feedback=flight == "feedback",
-                                  rotor_floor=args.rotor_floor / 100.0, ground_effect=ge)  # fmt: skip
+                fb = flight == "feedback"
+                r = autorot.track(case, value, problem=problem, feedback=fb, rotor_floor=args.rotor_floor / 100.0,
+                                  ground_effect=ge, feedback_options=options if fb else None)  # fmt: skip
                 d = {"case": case, "flight": flight, "ground_effect": ge, **r.to_dict(),
                      "benchmark_wall_s": time.perf_counter() - t0}  # fmt: skip
                 d.pop("feedback", None)
@@ -78,8 +82,9 @@ def main() -> None:
                for f in flights for ge in settings}  # fmt: skip
     print("safe: " + ", ".join(f"{f} {n} of {len(args.cases.split(','))}" for f, n in summary.items()))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps({"rotor_floor_pct": args.rotor_floor, "safe": summary, "rows": rows},
-                                         indent=1, default=float) + "\n")  # fmt: skip
+    record = {"rotor_floor_pct": args.rotor_floor, "feedback_options": dataclasses.asdict(options), "safe": summary,
+              "rows": rows}  # fmt: skip
+    Path(args.out).write_text(json.dumps(record, indent=1, default=float) + "\n")
 
 
 if __name__ == "__main__":

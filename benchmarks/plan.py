@@ -8,12 +8,13 @@ the train's cores (``reader="train"``), and the numpy reference path (``ValuePol
 in the same run, a bare RK4 rollout of the same number of steps with fixed controls (``model.simulate``): the
 floor the model's right-hand side sets; and the planner's default, the greedy plan with the rollout repair
 of a plan that does not land (:mod:`autorot.planning.repair`; its continuations fly in lock-step batches on
-numba's threads). The compiled plans are timed twice: with numba's threads (each step's search shares its
-candidates among them, the default when there is more than one) and on one thread. Reported: the median over
-the cases of each case's median time, the
-ratios, the policy's share, whether the two paths give the same trajectory, and the compile time (building the
-compiled policy and its first call in this process, from numba's disk cache if present, and the same in a
-subprocess with an empty cache).
+numba's threads); the compiled plan with every candidate integrated (``ControlSearch(reuse=False)``: what
+reusing the zoom points on the previous level's grid saves). The compiled plans are timed twice: with numba's
+threads (each step's search shares its candidates among them, the default when there is more than one) and on
+one thread. Reported: the median over the cases of each case's median time, the ratios, the policy's share,
+whether the two paths give the same trajectory, and the compile time (building the compiled policy and its
+first call in this process, from numba's disk cache if present, and the same in a subprocess with an empty
+cache).
 
     python benchmarks/plan.py [--value FILE] [--repeats 5] [--numpy-repeats 1] [--integrator euler] [--no-cold]
 
@@ -39,7 +40,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from autorot.dp import Problem  # noqa: E402
+from autorot.dp import ControlSearch, Problem  # noqa: E402
 from autorot.dp.ftsolve import FTSettings, solve_ft  # noqa: E402
 from autorot.dp.semilag import SemiLagrangian  # noqa: E402
 from autorot.dp.transform import TransformedValue, ValueTransform  # noqa: E402
@@ -139,6 +140,9 @@ def main() -> None:
     fast.normalized(0.5 * (np.asarray(problem.lower) + np.asarray(problem.upper)))
     first_call = time.perf_counter() - t0
     by_train = ValuePolicy(problem, value, scheme=scheme, reader="train")
+    # every candidate integrated (ControlSearch.reuse off): what reusing the zoom points on the previous level's
+    # grid saves
+    every = ValuePolicy(problem, value, scheme=scheme, search=ControlSearch(reuse=False))
     slow = ValuePolicy(problem, value, scheme=scheme, compiled=False)
     cold = None if args.no_cold else cold_compile_s()
 
@@ -153,6 +157,7 @@ def main() -> None:
         t_one, res_one = timed(lambda x0=x0: plan(x0, problem, fast, repair_with=None), args.repeats)
         numba.set_num_threads(threads)
         t_train, res_train = timed(lambda x0=x0: plan(x0, problem, by_train, repair_with=None), args.repeats)
+        t_every, res_every = timed(lambda x0=x0: plan(x0, problem, every, repair_with=None), args.repeats)
         t_slow, res_slow = timed(lambda x0=x0: plan(x0, problem, slow, repair_with=None), args.numpy_repeats)
         t_default, res_default = timed(lambda x0=x0: plan(x0, problem, fast), args.repeats)
         t_bare, _ = timed(lambda x0=x0, n=steps: simulate(x0, u_fixed, 0.05, 0.05 * n, problem.model), args.repeats)
@@ -176,6 +181,8 @@ def main() -> None:
             "compiled_over_bare_rk4": t_fast / t_bare, "numpy_over_compiled": t_slow / t_fast,
             "drift_evaluations_per_step": drifts_per_step, "max_state_difference_numpy_vs_compiled": diff,
             "max_state_difference_train_reader_vs_compiled": diff_train,
+            "every_candidate_ms": 1e3 * t_every, "every_candidate_over_compiled": t_every / t_fast,
+            "max_state_difference_every_candidate_vs_compiled": _state_difference(res, res_every),
         })  # fmt: skip
         r = rows[-1]
         sys.stderr.write(f"case {case:3s} {steps:4d} steps  compiled {r['compiled_ms']:8.1f} ms (one thread "
@@ -191,6 +198,10 @@ def main() -> None:
     summary = {
         "median_compiled_ms": med("compiled_ms"),
         "median_compiled_one_thread_ms": med("compiled_one_thread_ms"),
+        "median_every_candidate_ms": med("every_candidate_ms"),
+        "every_candidate_over_compiled": med("every_candidate_over_compiled"),
+        "max_state_difference_every_candidate_vs_compiled": max(r["max_state_difference_every_candidate_vs_compiled"]
+                                                                 for r in rows),  # fmt: skip
         "one_thread_over_threads": med("one_thread_over_threads"),
         "threads_same_trajectories": all(r["same_as_one_thread"] for r in rows),
         "median_with_repair_ms": med("with_repair_ms"),

@@ -72,3 +72,38 @@ def problem_from(ap: argparse.ArgumentParser, args: argparse.Namespace) -> Probl
 def problem_changes(args: argparse.Namespace) -> dict[str, object]:
     """The ``--problem`` changes as a dict (for a results file)."""
     return dict(parse_change(text) for text in args.problem)
+
+
+def feedback_numeric_fields() -> dict[str, float]:
+    """The numeric fields of :class:`autorot.tracking.feedback.FeedbackOptions`, with their defaults."""
+    from autorot.tracking.feedback import FeedbackOptions
+
+    return {f.name: f.default for f in dataclasses.fields(FeedbackOptions)
+            if isinstance(f.default, float | int) and not isinstance(f.default, bool)}  # fmt: skip
+
+
+def add_feedback_option(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--feedback-option", action="append", default=[], metavar="FIELD=VALUE",
+                    help="change a number of the value-function feedback law (repeatable; e.g. reset_height=1.0; "
+                         "SI units, angles in rad)")  # fmt: skip
+
+
+def feedback_options_from(ap: argparse.ArgumentParser, args: argparse.Namespace):
+    """``FeedbackOptions`` with the ``--feedback-option`` changes; a bad one: ap.error with one line."""
+    from autorot.tracking.feedback import FeedbackOptions
+    from autorot.tracking.tracker import TrackerError
+
+    fields = feedback_numeric_fields()
+    changes = {}
+    for text in args.feedback_option:
+        name, sep, value = text.partition("=")
+        if not sep or name not in fields:
+            ap.error(f"--feedback-option {text!r}: expected FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}")
+        try:
+            changes[name] = float(value)
+        except ValueError:
+            ap.error(f"--feedback-option {text!r}: VALUE must be a number")
+    try:
+        return FeedbackOptions(**changes)
+    except TrackerError as exc:
+        ap.error(str(exc))

@@ -38,10 +38,9 @@ from autorot.analysis import montecarlo as mc  # noqa: E402
 from autorot.cli import _gains_for, _limits_for, _value_for  # noqa: E402
 from autorot.io import write_text_atomic  # noqa: E402
 from autorot.model._params import TOUCHDOWN_OPTIONS  # noqa: E402
-from autorot.tracking.feedback import FeedbackOptions  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
-from problem_options import add_problem_option, problem_from  # noqa: E402
+from problem_options import add_feedback_option, add_problem_option, feedback_options_from, problem_from  # noqa: E402
 
 
 def _summary(res, args, config) -> dict:
@@ -99,7 +98,9 @@ def main() -> None:
     ap.add_argument("--touchdown", choices=TOUCHDOWN_OPTIONS, default="reference",
                     help="the planning problem's height: the reference point's (default) or the lowest wheel's")
     add_problem_option(ap)
+    add_feedback_option(ap)
     args = ap.parse_args()
+    feedback_options = feedback_options_from(ap, args)
     config = mc.SweepConfig(runs=args.runs, seed=args.seed)
     problem = problem_from(ap, args)
     if args.planner == "ftdp":
@@ -117,7 +118,7 @@ def main() -> None:
     if args.replan_rate is not None:
         modes["replan"] = {"replan_rate_hz": args.replan_rate}
     if args.feedback:
-        modes["feedback"] = {"feedback": FeedbackOptions()}
+        modes["feedback"] = {"feedback": feedback_options}
     results = args.results
     results.mkdir(parents=True, exist_ok=True)
     stem = f"sweep-{args.planner}"

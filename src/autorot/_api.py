@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # the result types, for the annotations only (imported lazily
     from .planning.planner import PlanResult
     from .planning.policy import ValuePolicy
     from .sim6dof import SimResult
-    from .tracking.feedback import FeedbackResult
+    from .tracking.feedback import FeedbackOptions, FeedbackResult
     from .tracking.tracker import TrackerGains
 
 __all__ = ["compare", "hv_diagram", "load_value", "plan", "simulate", "solve", "sweep", "track"]
@@ -253,6 +253,7 @@ def track(
     gains: TrackerGains | None = None,
     rotor_floor: float = 0.60,
     ground_effect: bool = True,
+    feedback_options: FeedbackOptions | None = None,
 ) -> FlyResult | FeedbackResult:
     """Fly a landing on the 6-DOF blade-element model from a power-on level trim, engine failure at t = 0
     (``autorot track``).
@@ -284,6 +285,8 @@ def track(
     ground_effect : bool
         Ground effect on the 6-DOF rotor inflow (default True, Cheeseman-Bennett as in the 3-DOF planning
         model; False is the paper's 6-DOF model; ``autorot track --no-ground-effect``).
+    feedback_options : FeedbackOptions, optional
+        ``feedback=True``: the feedback law's settings (default ``FeedbackOptions()``).
 
     Returns
     -------
@@ -308,9 +311,11 @@ def track(
         vehicle = problem.model.vehicle
         return fly_feedback(_policy(value, problem), vehicle, speed=float(x[1]), height=-float(x[0]), gains=gains,
                             safe=limits, rotor_fraction=float(x[5]) / vehicle.rotor_speed_nominal,
-                            model=model)  # fmt: skip
+                            model=model, options=feedback_options)  # fmt: skip
     from .analysis.fly import plan_and_track
 
+    if feedback_options is not None:
+        raise ValueError("feedback_options are for feedback=True")
     if direct_options is not None and reference != "direct":
         raise ValueError("direct_options are for reference='direct'")
     solver = None

@@ -13,7 +13,7 @@ from autorot.dp import (
     node_geometry,
     policy_for,
 )
-from autorot.dp.bellman import CountingDrift, q_values, search_controls, slot_values, subset
+from autorot.dp.bellman import CountingDrift, coincident_index, q_values, search_controls, slot_values, subset
 from autorot.dp.mca import chain, rates
 from autorot.dp.toys import LinearQuadratic1D
 
@@ -44,6 +44,45 @@ def test_control_search_validation_and_cost():
         ControlSearch(zoom=4)
     with pytest.raises(ValueError, match=r"ControlSearch.coarse = 1: must be an integer >= 2"):
         ControlSearch(coarse=1)
+    with pytest.raises(ValueError, match=r"ControlSearch.reuse = 1: must be True or False"):
+        ControlSearch(reuse=1)
+
+
+def test_coincident_index_finds_the_points_of_an_even_grid():
+    # the points a + (c - a) m / 6 of [a, c] are found to REUSE_TOL spacings, nothing else is
+    a, c = -0.2, 0.3
+    for m in range(7):
+        assert coincident_index(a + (c - a) * m / 6.0, a, c, 7) == m
+        assert coincident_index(a + (c - a) * m / 6.0 + 1e-12, a, c, 7) == m  # round-off: the same point
+    assert coincident_index(a + (c - a) * 0.5 / 6.0, a, c, 7) == -1  # between two points
+    assert coincident_index(a + (c - a) * (1 + 1e-6) / 6.0, a, c, 7) == -1  # near but not on one
+    assert coincident_index(c + (c - a) / 6.0, a, c, 7) == -1  # on the grid's lattice but outside the window
+    assert coincident_index(a, a, a, 7) == -1  # an empty window
+    # a first zoom's window about an interior coarse point, unclipped: its points 0, 2, 4 are coarse points
+    search, lower, upper = ControlSearch(), np.array([-1.0]), np.array([1.0])
+    coarse = search.coarse_controls(lower, upper)[:, 0]
+    cand, _ = search.zoom_controls(coarse[[2]][:, None], (upper - lower)[None] / 6.0, lower, upper)
+    assert [coincident_index(u, -1.0, 1.0, 7) for u in cand[0, :, 0]] == [1, -1, 2, -1, 3]
+
+
+@pytest.mark.parametrize("starts", [1, 2])
+def test_reusing_previous_level_points_is_the_full_search_to_round_off(rng, starts):
+    # ControlSearch.reuse gives a zoom point on the previous level's grid that point's objective: the same
+    # control to round-off, so the same minimum and control as evaluating every candidate
+    idx = random_nodes(rng, 200)
+    geo = node_geometry(P, GRID, idx)
+    v = slot_values(geo, START[tuple(geo.neighbours.reshape(-1, 6).T)].reshape(len(idx), 13),
+                    P.exit_cost(geo.points))  # fmt: skip
+    inc = rng.uniform(P.control_lower, P.control_upper, (len(idx), 2))
+    b_inc = P.drift(geo.points, inc)
+    for incumbent in (None, (inc, b_inc)):
+        u1, q1, b1 = search_controls(P, geo, v, ControlSearch(starts=starts), 1.0, CountingDrift(P, geo.points),
+                                     incumbent=incumbent)  # fmt: skip
+        u0, q0, b0 = search_controls(P, geo, v, ControlSearch(starts=starts, reuse=False), 1.0,
+                                     CountingDrift(P, geo.points), incumbent=incumbent)  # fmt: skip
+        np.testing.assert_allclose(q1, q0, rtol=1e-12, atol=0.0)
+        np.testing.assert_allclose(u1, u0, rtol=0.0, atol=1e-12)
+        np.testing.assert_allclose(b1, b0, rtol=1e-12, atol=1e-12)
 
 
 def test_q_values_kernel_matches_the_chain(rng):

@@ -57,7 +57,14 @@ def test_kept_steps_make_later_sweeps_drift_free_and_fixed_policy_sweeps_read_on
     bell = [r for r in res.history if r.kind == "bellman"]
     pol = [r for r in res.history if r.kind == "policy"]
     per_node = ControlSearch().evaluations(2) * SCHEME.drift_evaluations()
-    assert bell[0].drift_evaluations == bell[0].node_evaluations * per_node  # everything computed once
+    every = _solve(p, g, "compiled", search=ControlSearch(reuse=False))
+    first = [r for r in every.history if r.kind == "bellman"][0]
+    assert first.drift_evaluations == first.node_evaluations * per_node  # everything computed once
+    # with reuse a zoom point on the previous level's grid is not integrated again: 81 of 99 candidates where no
+    # window is clipped (9 of each 5 x 5 zoom), more where the box clips one
+    distinct = (7 * 7 + 2 * (5 * 5 - 9)) * SCHEME.drift_evaluations()
+    assert bell[0].node_evaluations * distinct < bell[0].drift_evaluations < first.drift_evaluations
+    np.testing.assert_allclose(res.stored, every.stored, rtol=0.0, atol=1e-10)
     assert bell[-1].drift_evaluations < bell[0].drift_evaluations / 2  # coarse kept; zoom windows mostly kept
     assert all(r.drift_evaluations == 0 for r in pol)
     assert res.memory.cached_levels == (0, 1, 2)

@@ -15,6 +15,7 @@ minimiser of the numpy objective to the same 1e-10.
 
 import itertools
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numba
@@ -90,7 +91,10 @@ def test_compiled_greedy_control_equals_the_numpy_path(transform, integrator, fa
     fast = CompiledSLPolicy(problem, value, scheme, reader=reader)
     assert fast.reader == reader
     q, u, d = fast.bellman(x)
-    assert d == d_ref
+    # the numpy path evaluates every candidate; the kernel integrates a zoom point on the previous level's grid
+    # once (ControlSearch.reuse), and every candidate without reuse
+    assert d < d_ref
+    assert CompiledSLPolicy(problem, value, scheme, ControlSearch(reuse=False), reader=reader).bellman(x)[2] == d_ref
     np.testing.assert_allclose(q, q_ref, rtol=RTOL, atol=0.0)
     ground = x[:, 0] >= 0.0
     assert ground.sum() == 3 and np.all(np.isnan(u[ground])) and np.array_equal(q[ground], q_ref[ground])
@@ -117,7 +121,8 @@ def test_several_starts_a_finer_search_and_a_larger_rank_match_too(rng):
     x = _states(problem, rng, n=120)
     q_ref, u_ref, d_ref = sl_bellman(problem, x, value.evaluate, scheme=scheme, search=search)
     q, u, d = CompiledSLPolicy(problem, value, scheme, search).bellman(x)
-    assert d == d_ref
+    assert d < d_ref
+    assert CompiledSLPolicy(problem, value, scheme, replace(search, reuse=False)).bellman(x)[2] == d_ref
     np.testing.assert_allclose(q, q_ref, rtol=RTOL, atol=0.0)
     same = np.all((u == u_ref) | (np.isnan(u) & np.isnan(u_ref)), axis=1)
     assert np.mean(same) >= 0.95  # measured 0.983: the rest are ties (three starts reach equal minima)
@@ -182,7 +187,7 @@ def test_planned_trajectory_with_the_compiled_policy_equals_the_numpy_one():
     # the same controls give the same RK4 states bit for bit; allow round-off in case of a tie
     np.testing.assert_allclose(a.trajectory.x, b.trajectory.x, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(a.trajectory.u, b.trajectory.u, rtol=1e-12, atol=1e-12)
-    assert fast.drift_evaluations == slow.drift_evaluations > 0
+    assert 0 < fast.drift_evaluations < slow.drift_evaluations  # the kernel integrates reused zoom points once
 
 
 def test_dispatch_falls_back_to_numpy_outside_the_kernels_scope():

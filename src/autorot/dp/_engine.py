@@ -43,6 +43,7 @@ from ._kernels import (
     _I_COARSE,
     _I_HEUN,
     _I_LOG,
+    _I_REUSE,
     _I_ZOOMS,
     _JIT,
     _ULOWER,
@@ -55,7 +56,7 @@ from ._kernels import (
     _stencil,
     _stencil_value,
 )
-from .bellman import ControlSearch
+from .bellman import ControlSearch, coincident_index
 from .problem import Problem
 from .semilag import SemiLagrangian
 from .transform import ValueTransform
@@ -265,6 +266,14 @@ def _candidate(x, u0, u1, g_state, p, f, i, nodes, node_start, strides, w, frac,
     return bad
 
 
+@numba.njit(**_JIT)
+def _copy_stencil(kb, kf, ka, kd, row, col, sb, sf, sa, sd, srow, scol):  # pragma: no cover - compiled
+    """The kept step at ``[srow, scol]`` of (sb, sf, sa, sd) into ``[row, col]`` of (kb, kf, ka, kd)."""
+    kb[row, col], ka[row, col], kd[row, col] = sb[srow, scol], sa[srow, scol], sd[srow, scol]
+    for k in range(6):
+        kf[row, col, k] = sf[srow, scol, k]
+
+
 @numba.njit(parallel=True, **_JIT)
 def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes, node_start, strides, coarse, zoom_t,
                    coarse_kept, z_levels, cb, cf, ca, cd, zb, zf, za, zd, zkey, pb, pf, pa, pd, pu, use_incumbent
@@ -285,11 +294,12 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
         frac = np.empty(6)
         bf = np.empty(6)  # the best candidate's stencil so far
         lf = np.empty(6)  # the best of the current zoom level
-        # one row of scratch stencils for levels that are not kept
-        sb = np.empty((1, kz if kz > nc else nc), dtype=np.int32)
-        sf = np.empty((1, sb.shape[1], 6), dtype=cf.dtype)
-        sa = np.empty((1, sb.shape[1]), dtype=ca.dtype)
-        sd = np.empty((1, sb.shape[1]), dtype=cd.dtype)
+        # scratch stencils for levels that are not kept: two rows, alternating by level (coarse: row 0), so that
+        # a zoom level can copy its previous level's points
+        sb = np.empty((2, kz if kz > nc else nc), dtype=np.int32)
+        sf = np.empty((2, sb.shape[1], 6), dtype=cf.dtype)
+        sa = np.empty((2, sb.shape[1]), dtype=ca.dtype)
+        sd = np.empty((2, sb.shape[1]), dtype=cd.dtype)
         g_state = _state_stage(x, p, f, i)
         bad = 0
         made = 0
@@ -317,8 +327,13 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
                 for j in range(6):
                     bf[j] = kf[row, k, j]
                 have = True
-        # the zooms around the best so far
+        # the zooms around the best so far; the previous level (its window, points a side, where its steps are)
         wd0, wd1 = (hi0 - lo0) / (side - 1), (hi1 - lo1) / (side - 1)
+        pa0, pc0, pa1, pc1, pn = lo0, hi0, lo1, hi1, side
+        if coarse_kept:
+            pkb, pkf, pka, pkd, prow = cb, cf, ca, cd, r
+        else:
+            pkb, pkf, pka, pkd, prow = sb, sf, sa, sd, 0
         for level in range(zooms):
             a0, c0 = max(bu0 - wd0, lo0), min(bu0 + wd0, hi0)
             a1, c1 = max(bu1 - wd1, lo1), min(bu1 + wd1, hi1)
@@ -327,17 +342,24 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
             hit = False
             if kept:
                 hit = zkey[zr, 0] == a0 and zkey[zr, 1] == c0 and zkey[zr, 2] == a1 and zkey[zr, 3] == c1
+            if kept:
+                kb, kf, ka, kd, row = zb, zf, za, zd, zr
+            else:
+                kb, kf, ka, kd, row = sb, sf, sa, sd, (level + 1) % 2
             lq, lk, la, ld, lb = np.inf, -1, 0.0, 0.0, -1
             for k in range(kz):
-                if kept:
-                    kb, kf, ka, kd, row = zb, zf, za, zd, zr
-                else:
-                    kb, kf, ka, kd, row = sb, sf, sa, sd, 0
                 if not hit:
-                    bad |= _candidate(x, a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz],
-                                      g_state, p, f, i, nodes, node_start, strides, w, frac, kb, kf, ka, kd, row, k
-                                      )  # fmt: skip
-                    made += 1
+                    v0, v1 = a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz]
+                    m0, m1 = -1, -1
+                    if i[_I_REUSE]:
+                        m0 = coincident_index(v0, pa0, pc0, pn)
+                        m1 = coincident_index(v1, pa1, pc1, pn)
+                    if m0 >= 0 and m1 >= 0:  # a point of the previous level: its step
+                        _copy_stencil(kb, kf, ka, kd, row, k, pkb, pkf, pka, pkd, prow, m0 * pn + m1)
+                    else:
+                        bad |= _candidate(x, v0, v1, g_state, p, f, i, nodes, node_start, strides, w, frac, kb, kf,
+                                          ka, kd, row, k)  # fmt: skip
+                        made += 1
                 q = _objective_of(ka[row, k], kd[row, k], kb[row, k], kf[row, k], table, strides, f, i)
                 if lk < 0 or q < lq:
                     lq, lk, la, ld, lb = q, k, ka[row, k], kd[row, k], kb[row, k]
@@ -345,6 +367,8 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
                         lf[j] = kf[row, k, j]
             if kept and not hit:
                 zkey[zr, 0], zkey[zr, 1], zkey[zr, 2], zkey[zr, 3] = a0, c0, a1, c1
+            pa0, pc0, pa1, pc1, pn = a0, c0, a1, c1, nz
+            pkb, pkf, pka, pkd, prow = kb, kf, ka, kd, row
             if lq < bq:  # the start is the centre of its window: this only decides exact ties
                 bu0 = a0 + (c0 - a0) * zoom_t[lk // nz]
                 bu1 = a1 + (c1 - a1) * zoom_t[lk % nz]

@@ -48,6 +48,7 @@ FloatArray = NDArray[np.float64]
 COMPILED_SOURCES = (
     "_kernels.py",
     "_engine.py",
+    "bellman.py",
     "problem.py",
     "semilag.py",
     *(f"../model/{name}" for name in _MODEL_SOURCES),
@@ -68,7 +69,8 @@ _I_FACE_DIM, _I_FACE_SIDE = 7, 8  # the absorbing face (semilag.absorbing_face);
 _I_EXITS = 9  # 12 flags, 2 k + (0: upper, 1: lower face of dimension k): the exits (mca.exit_faces)
 _I_DENSE = 21  # 1: the value's arrays are a dense tensor of node values (see CompiledSLPolicy), 0: a train
 _I_COLD_INFLOW = 22  # 1: every drift solves the thrust balance cold (the reference path), 0: warm-started
-_N_INT = 23
+_I_REUSE = 23  # ControlSearch.reuse: a zoom candidate on the previous level's grid takes that point's objective
+_N_INT = 24
 _FACES_CODE = {"absorbing": 0, "clamped": 1, "soft": 2}
 
 # how many node values a dense read may take (8 bytes each: 134 MB)
@@ -132,6 +134,7 @@ def _parameters(problem: Problem, scheme: SemiLagrangian, search: ControlSearch,
     i[_I_COARSE] = search.coarse
     i[_I_ZOOMS] = search.zooms
     i[_I_STARTS] = search.starts
+    i[_I_REUSE] = search.reuse
     face = absorbing_face(problem)
     if face is not None:
         i[_I_FACE_DIM], i[_I_FACE_SIDE] = face

@@ -15,7 +15,10 @@ the box per dimension. Why a grid and not a Newton step: the objective is only p
 component crosses zero) and may have several local minima; a grid first finds the basin, the zooms then refine
 it. With ``starts > 1`` the zooms run from that many distinct local minima of the coarse grid. The best
 candidate of a level is the centre of the next level's grid, so the search never gets worse; ties go to the
-first candidate (row-major order), so it is deterministic. Measured against a 201 x 201 brute-force search
+first candidate (row-major order), so it is deterministic. A zoom candidate that is a point of the previous
+level's grid (to ``REUSE_TOL`` of that grid's spacing; unclipped, 9 of each 5 x 5 zoom) has that point's
+objective (``reuse``, the default): the compiled searches do not integrate it again, 81 instead of 99 drift
+evaluations per node. Measured against a 201 x 201 brute-force search
 (tests/dp/test_bellman.py): equal at most nodes, 1.3e-3 relative worst on a converged N = 6 value function
 (7e-4 with ``starts=2``, 149 evaluations), 6e-3 worst at face nodes of the start cost.
 
@@ -85,12 +88,18 @@ class ControlSearch:
     starts : int
         Number of zoomed starts (>= 1): the best distinct local minima of the coarse grid (and the incumbent,
         if one is given). 1 zooms the coarse minimum only.
+    reuse : bool
+        A zoom candidate that is a point of the previous level's grid (the coarse grid for the first zoom, the
+        same start's previous zoom after it) takes that point's objective instead of its own
+        (:func:`coincident_index`): the same control to ``REUSE_TOL`` of the grid's spacing, so the same
+        objective to round-off, and the compiled searches skip its integration. False evaluates every candidate.
     """
 
     coarse: int = 7
     zoom: int = 5
     zooms: int = 2
     starts: int = 1
+    reuse: bool = True
 
     def __post_init__(self) -> None:
         for name, lo in (("coarse", 2), ("zoom", 3), ("zooms", 0), ("starts", 1)):
@@ -99,6 +108,8 @@ class ControlSearch:
                 raise ValueError(f"ControlSearch.{name} = {v!r}: must be an integer >= {lo}")
         if self.zoom % 2 == 0:
             raise ValueError(f"ControlSearch.zoom = {self.zoom}: must be odd (the best point is the centre)")
+        if not isinstance(self.reuse, bool | np.bool_):
+            raise ValueError(f"ControlSearch.reuse = {self.reuse!r}: must be True or False")
 
     def evaluations(self, ncontrol: int) -> int:
         """Drift evaluations per node (at most): ``coarse^m + starts * zooms * zoom^m``."""
@@ -109,11 +120,16 @@ class ControlSearch:
         axes = [np.linspace(lo, hi, self.coarse) for lo, hi in zip(lower, upper, strict=True)]
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
 
+    @staticmethod
+    def zoom_window(centre: FloatArray, half_width: FloatArray, lower: FloatArray, upper: FloatArray
+                    ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+        """The window (lo, hi) of a zoom level: ``centre +- half_width`` clipped to the control box."""
+        return np.maximum(centre - half_width, lower), np.minimum(centre + half_width, upper)
+
     def zoom_controls(self, centre: FloatArray, half_width: FloatArray, lower: FloatArray, upper: FloatArray
                       ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
         """Candidates (n, zoom^m, m) of a zoom level around ``centre`` (n, m), and the level's spacing (n, m)."""
-        lo = np.maximum(centre - half_width, lower)
-        hi = np.minimum(centre + half_width, upper)
+        lo, hi = self.zoom_window(centre, half_width, lower, upper)
         t = np.linspace(0.0, 1.0, self.zoom)
         axes = lo[:, :, None] + (hi - lo)[:, :, None] * t  # (n, m, zoom)
         n, m = centre.shape
@@ -225,6 +241,50 @@ def q_values(
               np.ascontiguousarray(v, dtype=float), s2, np.ascontiguousarray(geo.h_forward),
               np.ascontiguousarray(geo.h_backward), float(beta), float(max_dt), out)  # fmt: skip
     return out
+
+
+REUSE_TOL = 1e-9  # a zoom point within this many grid spacings of a previous level's point is that point
+
+
+@numba.njit(cache=True)
+def coincident_index(p, a, c, npts):  # pragma: no cover - compiled
+    """The index m of the point ``p`` among the ``npts`` evenly spaced points ``a + (c - a) m / (npts - 1)`` of
+    [a, c], if it is one to ``REUSE_TOL`` spacings, else -1 (the compiled searches and :func:`_search` share it)."""
+    if not c > a:
+        return -1
+    r = (p - a) / (c - a) * (npts - 1)
+    m = np.floor(r + 0.5)
+    if abs(r - m) <= REUSE_TOL and 0.0 <= m <= npts - 1:
+        return int(m)
+    return -1
+
+
+@numba.guvectorize(["void(float64[:], float64[:], float64[:], int64, int64[:])"], "(m),(m),(m),()->()", cache=True)
+def _coincident_candidates(u, a, c, npts, out):  # pragma: no cover - compiled
+    """The row-major index of the candidate ``u`` (m,) on the previous level's grid [a, c] (npts per dimension),
+    or -1 (:func:`coincident_index` per dimension)."""
+    k = 0
+    for j in range(u.shape[0]):
+        mj = coincident_index(u[j], a[j], c[j], npts)
+        if mj < 0:
+            out[0] = -1
+            return
+        k = k * npts + mj
+    out[0] = k
+
+
+def _reuse_previous(cand, q, aux, lo, hi, prev_lo, prev_hi, prev_n, prev_q, prev_aux):
+    """``q`` (w, k) and ``aux`` (w, k, a) with the candidates ``cand`` (w, k, m) that are points of the previous
+    level's grid (window ``prev_lo``..``prev_hi`` (w, m), ``prev_n`` points a dimension, objectives ``prev_q``
+    (w, kp), aux ``prev_aux`` (w, kp, a)) given those points' values."""
+    idx = _coincident_candidates(cand, prev_lo[:, None, :], prev_hi[:, None, :], prev_n)
+    hit = idx >= 0
+    if not hit.any():
+        return q, aux
+    safe = np.where(hit, idx, 0)
+    q = np.where(hit, np.take_along_axis(prev_q, safe, axis=1), q)
+    aux = np.where(hit[..., None], np.take_along_axis(prev_aux, safe[..., None], axis=1), aux)
+    return q, aux
 
 
 def search_controls(
@@ -344,17 +404,28 @@ def _search(
     best_u, best_q, best_b = pool_u[rows, start], pool_q[rows, start], pool_b[rows, start]
     s = best_q.shape[1]
     width = np.broadcast_to((upper - lower) / (search.coarse - 1), (n, s, m))
+    # the previous level of each start's zoom (n * s rows): its window, points per dimension, objectives and aux
+    prev_lo, prev_hi = np.broadcast_to(lower, (n * s, m)), np.broadcast_to(upper, (n * s, m))
+    prev_n = search.coarse
+    prev_q = np.repeat(q0, s, axis=0)
+    prev_aux = np.repeat(b0, s, axis=0)
     for level in range(1, search.zooms + 1):
-        cand, spacing = search.zoom_controls(best_u.reshape(n * s, m), width.reshape(n * s, m), lower, upper)
+        centre, half = best_u.reshape(n * s, m), width.reshape(n * s, m)
+        cand, spacing = search.zoom_controls(centre, half, lower, upper)
         kz = cand.shape[1]
         qv, b = evaluate(level, cand.reshape(n, s * kz, m))
+        qv, b = qv.reshape(n * s, kz), b.reshape(n * s, kz, b.shape[-1])
+        if search.reuse:
+            lo_w, hi_w = search.zoom_window(centre, half, lower, upper)
+            qv, b = _reuse_previous(cand, qv, b, lo_w, hi_w, prev_lo, prev_hi, prev_n, prev_q, prev_aux)
+            prev_lo, prev_hi, prev_n, prev_q, prev_aux = lo_w, hi_w, search.zoom, qv, b
         qv = qv.reshape(n, s, kz)
         k = np.argmin(qv, axis=2)
         qk = np.take_along_axis(qv, k[..., None], axis=2)[..., 0]
         # the start is the centre of its window, so this only decides exact ties (keep the start)
         better = qk < best_q
         cand = cand.reshape(n, s, kz, m)
-        b = b.reshape(n, s, kz, -1)
+        b = b.reshape(n, s, kz, b.shape[-1])
         pick_u = np.take_along_axis(cand, k[..., None, None], axis=2)[:, :, 0]
         pick_b = np.take_along_axis(b, k[..., None, None], axis=2)[:, :, 0]
         best_u = np.where(better[..., None], pick_u, best_u)

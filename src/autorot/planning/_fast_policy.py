@@ -39,6 +39,7 @@ from ..dp._kernels import (
     _I_COARSE,
     _I_EXCEEDANCE,
     _I_HEUN,
+    _I_REUSE,
     _I_STARTS,
     _I_ZOOMS,
     _JIT,
@@ -58,7 +59,7 @@ from ..dp._kernels import (
     _terminal,
     _train_arrays,
 )
-from ..dp.bellman import ControlSearch
+from ..dp.bellman import ControlSearch, coincident_index
 from ..dp.problem import Problem
 from ..dp.semilag import SemiLagrangian
 from ..dp.transform import TransformedValue
@@ -330,18 +331,52 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
         wd0[s] = (hi0 - lo0) / (side - 1)
         wd1[s] = (hi1 - lo1) / (side - 1)
     qz, zu0, zu1 = best[8], best[9], best[10]
+    # the candidates a zoom level integrates (not on its previous level's grid: ControlSearch.reuse), their
+    # objectives, and each candidate's point on the previous level (-1: none); per start, the previous level's
+    # objectives and its window (a0, c0, a1, c1, points a side)
+    cu0, cu1, qc, src = best[12], best[13], best[14], best[15]
+    kz = nz * nz
+    qprev = np.empty((n_start, max(nc, kz)))
+    pwin = np.empty((n_start, 5))
+    for s in range(n_start):
+        qprev[s, :nc] = q0[:nc]
+        pwin[s, 0], pwin[s, 1], pwin[s, 2], pwin[s, 3], pwin[s, 4] = lo0, hi0, lo1, hi1, side
+    made = nc
     for _zoom_level in range(zooms):
         for s in range(n_start):
             a0 = np.maximum(bu0[s] - wd0[s], lo0)
             c0 = np.minimum(bu0[s] + wd0[s], hi0)
             a1 = np.maximum(bu1[s] - wd1[s], lo1)
             c1 = np.minimum(bu1[s] + wd1[s], hi1)
+            pn = int(pwin[s, 4])
+            new = 0
             for a in range(nz):
                 for b in range(nz):
-                    zu0[a * nz + b] = a0 + (c0 - a0) * zoom_t[a]
-                    zu1[a * nz + b] = a1 + (c1 - a1) * zoom_t[b]
-            status |= _level(x, zu0, zu1, nz * nz, qz, best[11], g_state, p, f, i, nodes, node_start, cores,
+                    kk = a * nz + b
+                    zu0[kk] = a0 + (c0 - a0) * zoom_t[a]
+                    zu1[kk] = a1 + (c1 - a1) * zoom_t[b]
+                    src[kk] = -1.0
+                    if i[_I_REUSE]:
+                        m0 = coincident_index(zu0[kk], pwin[s, 0], pwin[s, 1], pn)
+                        m1 = coincident_index(zu1[kk], pwin[s, 2], pwin[s, 3], pn)
+                        if m0 >= 0 and m1 >= 0:
+                            src[kk] = m0 * pn + m1
+                    if src[kk] < 0.0:
+                        cu0[new], cu1[new] = zu0[kk], zu1[kk]
+                        new += 1
+            status |= _level(x, cu0, cu1, new, qc, best[11], g_state, p, f, i, nodes, node_start, cores,
                              core_start, ranks, w, par)  # fmt: skip
+            made += new
+            j = 0
+            for kk in range(kz):
+                if src[kk] >= 0.0:
+                    qz[kk] = qprev[s, int(src[kk])]
+                else:
+                    qz[kk] = qc[j]
+                    j += 1
+            for kk in range(kz):
+                qprev[s, kk] = qz[kk]
+            pwin[s, 0], pwin[s, 1], pwin[s, 2], pwin[s, 3], pwin[s, 4] = a0, c0, a1, c1, nz
             k = _first_min(qz, nz * nz)
             if qz[k] < bq[s]:  # the start is the centre of its window: this only decides exact ties
                 bu0[s] = a0 + (c0 - a0) * zoom_t[k // nz]
@@ -350,7 +385,7 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
             wd0[s] = (c0 - a0) / (nz - 1)
             wd1[s] = (c1 - a1) / (nz - 1)
     k = _first_min(bq, n_start)
-    return bu0[k], bu1[k], bq[k], nc + zooms * n_start * nz * nz, status
+    return bu0[k], bu1[k], bq[k], made, status
 
 
 @numba.njit(**_JIT)
@@ -360,7 +395,7 @@ def _scratch(ranks, coarse, zoom_t, i):  # pragma: no cover - compiled
     for k in range(ranks.shape[0]):
         rmax = max(rmax, ranks[k])
     width = max(coarse.shape[0], zoom_t.shape[0] * zoom_t.shape[0], i[_I_STARTS])
-    return np.empty((6, max(rmax, 6))), np.empty((12, width))
+    return np.empty((6, max(rmax, 6))), np.empty((16, width))
 
 
 @numba.njit(**_JIT)
