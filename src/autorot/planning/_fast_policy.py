@@ -135,8 +135,11 @@ class CompiledSLPolicy:
     >>> x = 0.5 * (p.lower + p.upper)[None]
     >>> q, u, drifts = fast.bellman(x)
     >>> q_ref, u_ref, drifts_ref = sl_bellman(p, x, v.evaluate)
-    >>> bool(np.allclose(q, q_ref, rtol=1e-12)), bool(np.array_equal(u, u_ref)), drifts == drifts_ref
+    >>> bool(np.allclose(q, q_ref, rtol=1e-12)), bool(np.array_equal(u, u_ref)), drifts < drifts_ref
     (True, True, True)
+
+    (The numpy path evaluates all 99 candidates; the kernel integrates a zoom point on the previous level's
+    grid once, :class:`~autorot.dp.bellman.ControlSearch`'s ``reuse``.)
     """
 
     def __init__(
