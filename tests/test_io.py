@@ -155,6 +155,24 @@ def test_flare_grid_adds_nodes_where_the_touchdown_is_decided():
         problem_grid(p, 13, kind="fine")
 
 
+def test_flare_band_grid_is_the_landing_grid_with_a_height_in_each_cell_from_3_to_31_m():
+    from autorot.io import FLARE_BAND_M, problem_grid
+
+    p = Problem()
+    band, land = problem_grid(p, 13, z_power=2.0, kind="flare-band"), problem_grid(p, 13, z_power=2.0, kind="landing")
+    assert band.shape == (17, 10, 10, 9, 7, 7) and band.size == 749_700
+    for k in range(1, 6):
+        np.testing.assert_array_equal(band.nodes[k], land.nodes[k])
+    si = p.normalize(np.ones(6))[0]
+    h_band, h_land = -np.asarray(band.nodes[0]) / si, -np.asarray(land.nodes[0]) / si
+    assert set(np.round(h_land, 9)) <= set(np.round(h_band, 9))  # every landing-grid height kept
+    added = np.array(sorted(set(np.round(h_band, 9)) - set(np.round(h_land, 9))))
+    # the middles of the cells (30, 20.8), (20.8, 13.3), (13.3, 7.5), (7.5, 3.3) m, none below 3 m
+    np.testing.assert_allclose(added, [5.416666667, 10.416666667, 17.083333333, 25.416666667], atol=1e-8)
+    assert np.all((added > FLARE_BAND_M[0]) & (added < FLARE_BAND_M[1]))
+    assert np.all(np.diff(band.nodes[0]) > 0)
+
+
 def test_aim_grid_holds_the_exceedance_touchdown_cost_exactly_where_the_landing_grid_bends_it():
     """The "aim" grid has the landing grid's shape with the landing aim (v_z 1.5, v_x 2.5 m/s, theta 10 deg,
     q 8 deg/s) among its nodes instead of the limits. The exceedance cost is a sum of one-dimensional functions

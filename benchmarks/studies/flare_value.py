@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).parents[1]))
 from problem_options import add_problem_option, problem_changes, problem_from  # noqa: E402
 
 RECIPES = {"flare": FLARE_SPEC, "landing": EXACT_SPEC, "aim": replace(EXACT_SPEC, grid="aim"),
-           "aim-limits": replace(EXACT_SPEC, grid="aim-limits")}
+           "aim-limits": replace(EXACT_SPEC, grid="aim-limits"), "flare-band": replace(EXACT_SPEC, grid="flare-band")}
 
 
 def main() -> None:
@@ -41,7 +41,8 @@ def main() -> None:
     ap.add_argument("--recipe", choices=sorted(RECIPES), default="flare",
                     help="flare: FLARE_SPEC (3.0 M nodes, default); landing: EXACT_SPEC (the packaged value's); "
                          "aim: EXACT_SPEC on the aim grid (the landing aim among the nodes instead of the limits); "
-                         "aim-limits: EXACT_SPEC on the aim-limits grid (the aim and the limits among the nodes)")
+                         "aim-limits: EXACT_SPEC on the aim-limits grid (the aim and the limits among the nodes); "
+                         "flare-band: EXACT_SPEC on the landing grid with heights added at 3-31 m")
     ap.add_argument("--touchdown", choices=("reference", "wheel"), default="reference",
                     help="what the height is of: the reference point (default) or the lowest wheel")
     add_problem_option(ap)

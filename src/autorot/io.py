@@ -50,7 +50,9 @@ __all__ = [
     "write_text_atomic",
 ]
 
-GRID_KINDS = ("uniform", "landing", "aim", "aim-limits", "flare")  # the node layouts of problem_grid
+GRID_KINDS = ("uniform", "landing", "aim", "aim-limits", "flare", "flare-band")  # the node layouts of problem_grid
+# "flare-band": the heights (m) between which each height cell of the landing grid gets a node at its middle
+FLARE_BAND_M = (3.0, 31.0)
 VALUE_FORMAT = "autorot-value/2"  # 2: the solve spec records the scheme, the transform and the grid
 MAX_LEVEL_NODES = 10_000  # nodes per dimension of a level, at most (a 6-D grid beyond is no solve's)
 
@@ -270,6 +272,9 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
       touchdown is decided (:func:`_flare_breakpoints`: v_x 1.5 and 4.5 m/s, v_z 1 and 3 m/s, theta 0 and
       +-6 deg, q +-5 deg/s, rotor speed 65, 70 and 75 %); at n = 20 (heights clustered as the landing grid's,
       6 of them in the last 10 m) it has 3.0 M nodes.
+    - ``"flare-band"``: the landing grid with a height node in the middle of each of its height cells within
+      :data:`FLARE_BAND_M` (3-31 m), where the flare is decided, and none added below 3 m, where a finer height
+      lets a plan skim the ground (docs/dp.md, "Finer grids"); at n = 13, 17 heights (749,700 nodes).
 
     Examples
     --------
@@ -291,14 +296,27 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
         points, share = {"landing": (_landing_breakpoints(problem), LANDING_GRID_SHARE),
                          "aim": (_aim_breakpoints(problem), LANDING_GRID_SHARE),
                          "aim-limits": (_aim_limit_breakpoints(problem), AIM_LIMITS_GRID_SHARE),
-                         "flare": (_flare_breakpoints(problem), FLARE_GRID_SHARE)}[kind]
+                         "flare": (_flare_breakpoints(problem), FLARE_GRID_SHARE),
+                         "flare-band": (_landing_breakpoints(problem), LANDING_GRID_SHARE)}[kind]
         for k, pts in points.items():
             lo, hi, inside = problem.lower[k], problem.upper[k], [b * scale[k] for b in pts]
             held = 2 + len({b for b in inside if lo < b < hi})  # a level holds at least the ends and breakpoints
             nodes[k] = nodes_with_breakpoints(lo, hi, inside, max(held, round(n * share[k])))
     nodes[0] = problem.lower[0] * (1.0 - s) ** z_power  # the ground (z = 0) is the upper end
     nodes[0][-1] = 0.0
+    if kind == "flare-band":
+        nodes[0] = _with_band_heights(nodes[0], problem.normalize(np.ones(6))[0])
     return Grid(nodes=nodes)
+
+
+def _with_band_heights(z: np.ndarray, scale: float) -> np.ndarray:
+    """The height nodes ``z`` (normalised, increasing to the ground at 0) with the middle of each cell whose ends
+    lie within :data:`FLARE_BAND_M` (heights ``-z / scale``, m) added."""
+    lo, hi = FLARE_BAND_M
+    height = -z / scale
+    mids = [0.5 * (a + b) for a, b, ha, hb in zip(z[:-1], z[1:], height[:-1], height[1:], strict=True)
+            if ha <= hi and hb >= lo]  # fmt: skip
+    return np.sort(np.concatenate([z, mids]))
 
 
 def _landing_breakpoints(problem: Problem) -> dict[int, tuple[float, ...]]:
