@@ -9,7 +9,8 @@ given the same changes (the digest check then refuses a value file solved for an
     python benchmarks/ft_landing.py --problem rotor_speed_range=0.6,1.15 --exact value-r60.npz   # the 60 % box
 
 FIELD is a field of ``Problem`` holding a number or a tuple of numbers, VALUES its value(s) comma-separated, in
-the field's own units (SI, angles in rad).
+the field's own units (SI, angles in rad), or ``blade_loading_max``, the model's
+:class:`autorot.model.ModelOptions` C_T/sigma limit.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import argparse
 import dataclasses
 
 from autorot.dp import Problem
+from autorot.model import ModelOptions, ModelParams
 
 
 def numeric_fields() -> dict[str, object]:
@@ -34,10 +36,13 @@ def numeric_fields() -> dict[str, object]:
     return out
 
 
+MODEL_OPTIONS = {"blade_loading_max": 0.0}  # numeric ModelOptions fields --problem also takes (default: none)
+
+
 def parse_change(text: str) -> tuple[str, object]:
     """``FIELD=VALUES`` -> (field, value), the value shaped as the field's default; ValueError with one line."""
     name, sep, values = text.partition("=")
-    fields = numeric_fields()
+    fields = {**numeric_fields(), **MODEL_OPTIONS}
     if not sep or name not in fields:
         raise ValueError(f"--problem {text!r}: expected FIELD=VALUES with FIELD one of {', '.join(sorted(fields))}")
     try:
@@ -64,6 +69,9 @@ def problem_from(ap: argparse.ArgumentParser, args: argparse.Namespace) -> Probl
     """The problem of ``--touchdown`` (if the script has it) with the ``--problem`` changes; bad ones: ap.error."""
     try:
         changes = dict(parse_change(text) for text in args.problem)
+        options = {k: changes.pop(k) for k in MODEL_OPTIONS if k in changes}
+        if options:
+            changes["model"] = ModelParams(options=ModelOptions(**options))
         return Problem.with_touchdown(getattr(args, "touchdown", "reference"), **changes)
     except ValueError as exc:
         ap.error(str(exc))  # exits

@@ -244,7 +244,20 @@ def _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_sta
     f_i = blended_inflow_ratio(f_mom, vc, vx, bw)
     r = thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p)
     dlam = kappa_fg * (f_i + tau * dfi) / omega_r
+    if _thrust_limited(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+        ct_lam = 0.0  # C_T held at its blade-loading limit does not change with lam
     return r, 4.0 * at / (omega_r * omega_r) - ct_lam * dlam, f_i, f_mom, dfi, vc, vx, gm_c, gm_x
+
+
+@numba.njit(cache=True)
+def _thrust_limited(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    """Whether eq 13's C_T at this induced velocity exceeds the blade-loading limit (``limited_thrust_coefficient``
+    holds it there)."""
+    cap = p[Param.BLADE_LOADING_MAX]
+    if cap <= 0.0:
+        return False
+    lam = (kappa_fg * tau * f_i - w) / omega_r
+    return thrust_coefficient(theta0, theta1s, u / omega_r, lam, p) > cap * p[Param.SIGMA]
 
 
 @numba.njit(cache=True)

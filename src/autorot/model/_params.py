@@ -58,6 +58,7 @@ class Param(IntEnum):
     GEAR_MAIN_BELOW = 34  # main wheels below the CG, m (hub height on the ground minus hub above the CG)
     GEAR_TAIL_AFT = 35  # tail wheel aft of the CG, m
     GEAR_TAIL_BELOW = 36  # tail wheel below the CG, m
+    BLADE_LOADING_MAX = 37  # C_T / sigma at most this (ModelOptions.blade_loading_max); 0.0: no limit
 
 
 N_PARAMS = len(Param)
@@ -67,6 +68,8 @@ N_STILL_AIR = int(Param.WIND_X)
 # likewise the entries of a model whose z is the reference point's (ModelOptions.touchdown = "reference"): the
 # gear entries enter the digest only when the touchdown is the lowest wheel's
 N_REFERENCE_POINT = int(Param.WHEEL_TOUCHDOWN)
+# and the entries of a model without a blade-loading limit (ModelOptions.blade_loading_max None)
+N_UNLIMITED = int(Param.BLADE_LOADING_MAX)
 TOUCHDOWN_OPTIONS = ("reference", "wheel")
 WIND_X_MAX = 25.0  # m/s, |wind_x| allowed (about 50 kt: beyond the entries autorotation planning is made for)
 WIND_Z_MAX = 10.0  # m/s, |wind_z| allowed
@@ -98,6 +101,14 @@ class ModelOptions:
         the 6-DOF model touches down; z' = v_z + D'(theta) q with D(theta) the lowest wheel's depth below the CG
         minus the main wheels' at level attitude (:func:`autorot.model.longitudinal.wheel_offset`). A
         tail-wheel aircraft pitched up 20 deg in the flare has its tail wheel ~3 m below the reference point.
+    blade_loading_max : float or None
+        The blade-element thrust coefficient held to ``C_T / sigma <= blade_loading_max``, a stall limit (not
+        in the paper; None, the default: eq 13 is linear in the collective whatever its value). The 6-DOF
+        blade-element rotor (NACA 0012 sections) stalls: its steady thrust at v_x 4.5, v_z 6.7 m/s peaks near
+        14 deg of collective at 2.28, 1.82, 1.38 and 1.10 g at 100, 90, 80 and 70 % rotor speed
+        (:mod:`autorot.tracking.tracker`, "Known limit"), where eq 13 gives C_T / sigma 0.13 at 13 deg and
+        keeps rising. Only the thrust is limited (torque, H-force and flapping keep eq 13's inflow); the thrust
+        balance keeps a single root (its blade-element side stays non-increasing in the induced velocity).
     """
 
     torque: Literal["exact", "paper", "energy"] = "exact"
@@ -106,8 +117,13 @@ class ModelOptions:
     pitch_damping: bool = True
     ground_effect: bool = True
     touchdown: Literal["reference", "wheel"] = "reference"
+    blade_loading_max: float | None = None
 
     def __post_init__(self) -> None:
+        c = self.blade_loading_max
+        if c is not None and (isinstance(c, bool) or not isinstance(c, int | float) or not (math.isfinite(c)
+                                                                                           and 0.05 <= c <= 0.5)):
+            raise ValueError(f"blade_loading_max = {c!r}: must be None (no limit) or a C_T/sigma in [0.05, 0.5]")
         if self.touchdown not in TOUCHDOWN_OPTIONS:
             raise ValueError(f"touchdown = {self.touchdown!r}: expected one of {list(TOUCHDOWN_OPTIONS)}")
         if self.torque not in TORQUE_OPTIONS:
@@ -213,6 +229,7 @@ class ModelParams:
         p[Param.GEAR_MAIN_BELOW] = v.gear_main_below_cg
         p[Param.GEAR_TAIL_AFT] = v.gear_tail_aft_of_cg
         p[Param.GEAR_TAIL_BELOW] = v.gear_tail_below_cg
+        p[Param.BLADE_LOADING_MAX] = 0.0 if o.blade_loading_max is None else float(o.blade_loading_max)
         p.setflags(write=False)
         return p
 
@@ -220,11 +237,13 @@ class ModelParams:
     def digest(self) -> str:
         """A stable sha256 of the parameter vector (goes into files that depend on the model).
 
-        In still air the wind entries are left out, and with the reference-point touchdown the gear entries,
-        so the digest is that of the vector before they existed.
+        In still air the wind entries are left out, with the reference-point touchdown the gear entries, and
+        without a blade-loading limit its entry, so the digest is that of the vector before they existed.
         """
-        if self.options.touchdown == "wheel":
+        if self.options.blade_loading_max is not None:
             p = self.vector
+        elif self.options.touchdown == "wheel":
+            p = self.vector[:N_UNLIMITED]
         else:
             p = self.vector[:N_STILL_AIR] if self.still_air else self.vector[:N_REFERENCE_POINT]
         return hashlib.sha256(np.ascontiguousarray(p).tobytes()).hexdigest()

@@ -36,8 +36,8 @@ from .rotor import (
     ground_effect_factor,
     h_force_induced,
     h_force_profile,
+    limited_thrust_coefficient,
     longitudinal_flapping,
-    thrust_coefficient,
     torque_coefficient,
 )
 
@@ -173,7 +173,7 @@ def rotor_and_airframe_loads(z, vx, vz, theta, q, omega, theta0, theta1s, nu_m, 
     mu = u / omega_r
     nu = kappa_fg * nu_m  # eq 9: kappa applied once, inside nu
     lam = (nu - w) / omega_r  # eq 16
-    c_t = thrust_coefficient(theta0, theta1s, mu, lam, p)
+    c_t = limited_thrust_coefficient(theta0, theta1s, mu, lam, p)
     beta0 = coning(theta0, theta1s, mu, lam, omega, p)
     beta1c = longitudinal_flapping(theta0, theta1s, mu, lam, q, omega, p)
     c_hi = h_force_induced(theta0, theta1s, mu, lam, beta0, beta1c, p)

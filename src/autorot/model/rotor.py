@@ -31,6 +31,7 @@ __all__ = [
     "momentum_weight",
     "momentum_weight_slope",
     "thrust_balance_residual",
+    "limited_thrust_coefficient",
     "thrust_coefficient",
     "torque_coefficient",
     "vrs_inflow_ratio",
@@ -60,6 +61,17 @@ def thrust_coefficient(theta0, theta1s, mu, lam, p):
             + mu * theta1s * b * b / 2.0
         )
     )
+
+
+@register_jitable
+def limited_thrust_coefficient(theta0, theta1s, mu, lam, p):
+    """C_T of eq 13 held to ``C_T / sigma <= p[BLADE_LOADING_MAX]`` where that entry is set (> 0): the rotor's
+    stall (``ModelOptions.blade_loading_max``); eq 13 itself without it."""
+    c_t = thrust_coefficient(theta0, theta1s, mu, lam, p)
+    cap = p[Param.BLADE_LOADING_MAX]
+    if cap > 0.0:
+        return np.fmin(c_t, cap * p[Param.SIGMA])
+    return c_t
 
 
 @register_jitable
@@ -203,4 +215,5 @@ def thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, 
     The induced velocity is nu = kappa f_G tau f_I (eq 9) and lam = (nu - w)/(Omega R) (eq 16).
     """
     lam = (kappa_fg * tau * f_i - w) / omega_r
-    return 2.0 * tau * abs(tau) / (omega_r * omega_r) - thrust_coefficient(theta0, theta1s, u / omega_r, lam, p)
+    return 2.0 * tau * abs(tau) / (omega_r * omega_r) - limited_thrust_coefficient(theta0, theta1s, u / omega_r, lam,
+                                                                                   p)  # fmt: skip
