@@ -305,7 +305,7 @@ def problem_grid(problem: Problem, n: int, z_power: float = 1.0, kind: str = "un
     nodes[0] = problem.lower[0] * (1.0 - s) ** z_power  # the ground (z = 0) is the upper end
     nodes[0][-1] = 0.0
     if kind == "flare-band":
-        nodes[0] = _with_band_heights(nodes[0], problem.normalize(np.ones(6))[0])
+        nodes[0] = _with_band_heights(nodes[0], scale[0])  # a kind other than "uniform": scale is set above
     return Grid(nodes=nodes)
 
 

@@ -56,7 +56,7 @@ from ._kernels import (
     _stencil,
     _stencil_value,
 )
-from .bellman import ControlSearch, coincident_index
+from .bellman import ControlSearch, coincident_candidate
 from .problem import Problem
 from .semilag import SemiLagrangian
 from .transform import ValueTransform
@@ -342,7 +342,6 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
             hit = False
             if kept:
                 hit = zkey[zr, 0] == a0 and zkey[zr, 1] == c0 and zkey[zr, 2] == a1 and zkey[zr, 3] == c1
-            if kept:
                 kb, kf, ka, kd, row = zb, zf, za, zd, zr
             else:
                 kb, kf, ka, kd, row = sb, sf, sa, sd, (level + 1) % 2
@@ -350,12 +349,9 @@ def _bellman_sweep(start, stop, xs, table, out_w, status, drifts, p, f, i, nodes
             for k in range(kz):
                 if not hit:
                     v0, v1 = a0 + (c0 - a0) * zoom_t[k // nz], a1 + (c1 - a1) * zoom_t[k % nz]
-                    m0, m1 = -1, -1
-                    if i[_I_REUSE]:
-                        m0 = coincident_index(v0, pa0, pc0, pn)
-                        m1 = coincident_index(v1, pa1, pc1, pn)
-                    if m0 >= 0 and m1 >= 0:  # a point of the previous level: its step
-                        _copy_stencil(kb, kf, ka, kd, row, k, pkb, pkf, pka, pkd, prow, m0 * pn + m1)
+                    src = coincident_candidate(v0, v1, pa0, pc0, pa1, pc1, pn) if i[_I_REUSE] else -1
+                    if src >= 0:  # a point of the previous level: its step
+                        _copy_stencil(kb, kf, ka, kd, row, k, pkb, pkf, pka, pkd, prow, src)
                     else:
                         bad |= _candidate(x, v0, v1, g_state, p, f, i, nodes, node_start, strides, w, frac, kb, kf,
                                           ka, kd, row, k)  # fmt: skip

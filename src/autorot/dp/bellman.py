@@ -259,6 +259,19 @@ def coincident_index(p, a, c, npts):  # pragma: no cover - compiled
     return -1
 
 
+@numba.njit(cache=True)
+def coincident_candidate(u0, u1, a0, c0, a1, c1, npts):  # pragma: no cover - compiled
+    """The row-major index of the two-control candidate (u0, u1) on the previous level's grid [a0, c0] x [a1, c1]
+    (``npts`` points a dimension), or -1 (:func:`coincident_index` per dimension): the compiled searches'."""
+    m0 = coincident_index(u0, a0, c0, npts)
+    if m0 < 0:
+        return -1
+    m1 = coincident_index(u1, a1, c1, npts)
+    if m1 < 0:
+        return -1
+    return m0 * npts + m1
+
+
 @numba.guvectorize(["void(float64[:], float64[:], float64[:], int64, int64[:])"], "(m),(m),(m),()->()", cache=True)
 def _coincident_candidates(u, a, c, npts, out):  # pragma: no cover - compiled
     """The row-major index of the candidate ``u`` (m,) on the previous level's grid [a, c] (npts per dimension),

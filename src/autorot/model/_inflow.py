@@ -10,12 +10,14 @@ import numpy as np
 
 from ._params import Param
 from .rotor import (
+    balance_inflow_ratio,
     blended_inflow_ratio,
     momentum_residual,
     momentum_weight,
     momentum_weight_slope,
     thrust_balance_residual,
     thrust_coefficient,
+    thrust_limit_holds,
     vrs_inflow_ratio,
     vrs_inflow_slopes,
     vrs_metric,
@@ -244,20 +246,9 @@ def _balance_with_slopes(tau, u, w, theta0, theta1s, omega_r, kappa_fg, p, f_sta
     f_i = blended_inflow_ratio(f_mom, vc, vx, bw)
     r = thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p)
     dlam = kappa_fg * (f_i + tau * dfi) / omega_r
-    if _thrust_limited(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p):
+    if thrust_limit_holds(theta0, theta1s, u / omega_r, balance_inflow_ratio(tau, f_i, w, omega_r, kappa_fg), p):
         ct_lam = 0.0  # C_T held at its blade-loading limit does not change with lam
     return r, 4.0 * at / (omega_r * omega_r) - ct_lam * dlam, f_i, f_mom, dfi, vc, vx, gm_c, gm_x
-
-
-@numba.njit(cache=True)
-def _thrust_limited(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, p):
-    """Whether eq 13's C_T at this induced velocity exceeds the blade-loading limit (``limited_thrust_coefficient``
-    holds it there)."""
-    cap = p[Param.BLADE_LOADING_MAX]
-    if cap <= 0.0:
-        return False
-    lam = (kappa_fg * tau * f_i - w) / omega_r
-    return thrust_coefficient(theta0, theta1s, u / omega_r, lam, p) > cap * p[Param.SIGMA]
 
 
 @numba.njit(cache=True)

@@ -30,8 +30,10 @@ __all__ = [
     "momentum_residual",
     "momentum_weight",
     "momentum_weight_slope",
+    "balance_inflow_ratio",
     "thrust_balance_residual",
     "limited_thrust_coefficient",
+    "thrust_limit_holds",
     "thrust_coefficient",
     "torque_coefficient",
     "vrs_inflow_ratio",
@@ -72,6 +74,13 @@ def limited_thrust_coefficient(theta0, theta1s, mu, lam, p):
     if cap > 0.0:
         return np.fmin(c_t, cap * p[Param.SIGMA])
     return c_t
+
+
+@register_jitable
+def thrust_limit_holds(theta0, theta1s, mu, lam, p):
+    """Whether :func:`limited_thrust_coefficient` holds C_T at its limit here (eq 13's C_T is beyond it)."""
+    cap = p[Param.BLADE_LOADING_MAX]
+    return cap > 0.0 and thrust_coefficient(theta0, theta1s, mu, lam, p) > cap * p[Param.SIGMA]
 
 
 @register_jitable
@@ -214,6 +223,12 @@ def thrust_balance_residual(tau, f_i, u, w, theta0, theta1s, omega_r, kappa_fg, 
 
     The induced velocity is nu = kappa f_G tau f_I (eq 9) and lam = (nu - w)/(Omega R) (eq 16).
     """
-    lam = (kappa_fg * tau * f_i - w) / omega_r
+    lam = balance_inflow_ratio(tau, f_i, w, omega_r, kappa_fg)
     return 2.0 * tau * abs(tau) / (omega_r * omega_r) - limited_thrust_coefficient(theta0, theta1s, u / omega_r, lam,
                                                                                    p)  # fmt: skip
+
+
+@register_jitable
+def balance_inflow_ratio(tau, f_i, w, omega_r, kappa_fg):
+    """lam of eq 16 at signed nu_h = tau: ``(kappa f_G tau f_I - w) / (Omega R)`` (nu of eq 9)."""
+    return (kappa_fg * tau * f_i - w) / omega_r

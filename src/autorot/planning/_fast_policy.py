@@ -59,7 +59,7 @@ from ..dp._kernels import (
     _terminal,
     _train_arrays,
 )
-from ..dp.bellman import ControlSearch, coincident_index
+from ..dp.bellman import ControlSearch, coincident_candidate
 from ..dp.problem import Problem
 from ..dp.semilag import SemiLagrangian
 from ..dp.transform import TransformedValue
@@ -360,10 +360,8 @@ def _greedy(x, p, f, i, nodes, node_start, cores, core_start, ranks, coarse, zoo
                     zu1[kk] = a1 + (c1 - a1) * zoom_t[b]
                     src[kk] = -1.0
                     if i[_I_REUSE]:
-                        m0 = coincident_index(zu0[kk], pwin[s, 0], pwin[s, 1], pn)
-                        m1 = coincident_index(zu1[kk], pwin[s, 2], pwin[s, 3], pn)
-                        if m0 >= 0 and m1 >= 0:
-                            src[kk] = m0 * pn + m1
+                        src[kk] = coincident_candidate(zu0[kk], zu1[kk], pwin[s, 0], pwin[s, 1], pwin[s, 2],
+                                                       pwin[s, 3], pn)  # fmt: skip
                     if src[kk] < 0.0:
                         cu0[new], cu1[new] = zu0[kk], zu1[kk]
                         new += 1
